@@ -1,0 +1,5 @@
+//! Shared fixtures for the criterion benches (the benches themselves are under `benches/`).
+//!
+//! Run them with `cargo bench -p benches`; CI runs each once with `cargo bench -p benches -- --test`.
+
+pub use micromorph_testkit as testkit;

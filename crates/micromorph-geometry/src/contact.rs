@@ -1,0 +1,452 @@
+//! Ellipsoid–ellipsoid contact by the common-normal iteration.
+//!
+//! # The method
+//!
+//! Ellipsoid *i* has centre `cᵢ` and world shape matrix `Mᵢ`; its support function is
+//! `hᵢ(n) = n·cᵢ + σᵢ(n)` with `σᵢ(n) = √(nᵀMᵢn)`, and `sᵢ(n) = cᵢ + Mᵢn/σᵢ` is the surface point
+//! whose outward normal is `n`. For a unit direction `n` pointing from body 1 towards body 2 let
+//!
+//! ```text
+//! δ(n) = σ₁(n) + σ₂(n) − n·(c₂ − c₁)
+//! ```
+//!
+//! This is the support function of the Minkowski difference `B₁ ⊖ B₂` in direction `n`, so:
+//!
+//! * `δ(n) < 0` for **any** `n` proves that the plane with normal `n` separates the bodies. One
+//!   evaluation costs two quadratic forms and two square roots; it is tried first, with the warm
+//!   start direction, and after every step (exact cheap rejection).
+//! * The minimum of `δ` over the unit sphere is the signed distance: the penetration depth (the
+//!   shortest translation that separates the bodies) when positive, minus the gap when negative.
+//!   One smooth function covers approach, touching and overlap.
+//! * Its stationary points are exactly the common-normal pairs: the tangential gradient is
+//!   `P(p₁ − p₂)` with `p₁ = s₁(n)`, `p₂ = s₂(−n)` and `P = I − nnᵀ`, so `∇δ = 0` means `p₁ − p₂ ∥ n`
+//!   with anti-parallel surface normals.
+//!
+//! The tangential Hessian is `W₁ + W₂ − δ I₂`, where `Wᵢ = (Mᵢ − uᵢuᵢᵀ)/σᵢ` (`uᵢ = Mᵢn/σᵢ`) is the
+//! radius-of-curvature tensor of surface *i* at its point. The solver takes **minimising** Newton
+//! steps on the sphere: a Newton step when the Hessian is positive definite, otherwise a
+//! Levenberg–Marquardt step with the Hessian shifted to be positive definite; every step is capped
+//! in angle and must pass an Armijo decrease test (backtracking otherwise). Plain Newton on the
+//! common-normal *equations* converges to saddles or far-side solutions for elongated bodies;
+//! minimising `δ` does not, because every accepted step lowers it.
+//!
+//! Starting direction: the previous step's normal when the caller has one (warm start, typically
+//! one or two Newton steps); for a new pair the best (smallest `δ`) of the centre line and the
+//! six body axes signed towards the other body — seven cheap evaluations that put the iteration
+//! into the right basin for elongated or crossed bodies.
+//!
+//! Convergence: the iteration stops when a step turns the normal by less than
+//! [`SolverOptions::angle_tolerance`] (dimensionless), so no tolerance depends on units.
+//! Coordinates are taken relative to `c₁`; the depth is reported as `δ(n)` at the final normal,
+//! never as `|p₁ − p₂|`, which would lose its sign and most of its digits in grazing contacts.
+//! Since `δ` is stationary there, its error is second order in the normal error.
+//!
+//! # Failure modes and how they are handled
+//!
+//! * **Several common normals.** Deep overlaps of elongated bodies (tip to tip, crossed) can have
+//!   several local minima of `δ`. The solver returns the minimum reached by monotone descent from
+//!   its start: with a warm start this is the solution continuous with the previous step, so the
+//!   force direction does not jump between branches; for a new pair it is the basin of the best
+//!   start direction, which in shallow contacts is the global minimum (the true signed distance).
+//! * **Indefinite Hessian** (`δ` larger than a principal radius sum, very deep overlaps): handled
+//!   by the Levenberg–Marquardt shift and the line search.
+//! * **No convergence within [`SolverOptions::max_iterations`]**: the last iterate is returned
+//!   with [`ContactStatus::NotConverged`]; all values are still finite. Callers count these.
+//! * **Coincident centres**: the centre line is undefined; the body axes still give starts.
+//!
+//! Inputs are validated by [`Ellipsoid::new`](crate::Ellipsoid::new) (finite, semi-axes and
+//! coordinates within `[1e-30, 1e30]` m), inside which no intermediate overflows: every result
+//! is finite.
+
+use glam::{DMat3, DVec3};
+
+use crate::Ellipsoid;
+
+/// Tuning of the common-normal iteration. The defaults are the engine's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverOptions {
+    /// Converged when a Newton step turns the normal by less than this angle (rad).
+    pub angle_tolerance: f64,
+    /// Iteration cap; past it the result is flagged [`ContactStatus::NotConverged`].
+    pub max_iterations: u32,
+    /// Largest rotation of the normal in one step (rad).
+    pub max_step: f64,
+    /// Return [`ContactStatus::Separated`] as soon as some direction proves the bodies apart
+    /// (the engine's cheap rejection). When false the gap is resolved exactly.
+    pub stop_when_separated: bool,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            angle_tolerance: 1e-10,
+            max_iterations: 50,
+            max_step: 0.5,
+            stop_when_separated: true,
+        }
+    }
+}
+
+impl SolverOptions {
+    /// Options that resolve gaps exactly instead of stopping at the first separating direction.
+    pub fn exact_gap() -> Self {
+        SolverOptions {
+            stop_when_separated: false,
+            ..Self::default()
+        }
+    }
+}
+
+/// How a contact result was obtained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ContactStatus {
+    /// The common-normal iteration converged.
+    Converged,
+    /// A closed form applied (sphere pair, plane wall).
+    ClosedForm,
+    /// A separating direction was found and the solve stopped early. `depth` is then negative
+    /// and an upper bound of the signed distance (the true gap is at least `−depth`); the
+    /// curvature fields are zero.
+    Separated,
+    /// The iteration cap was reached. All fields hold the last (finite) iterate.
+    NotConverged,
+}
+
+impl ContactStatus {
+    /// A short lowercase name for files and logs.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            ContactStatus::Converged => "converged",
+            ContactStatus::ClosedForm => "closed_form",
+            ContactStatus::Separated => "separated",
+            ContactStatus::NotConverged => "not_converged",
+        }
+    }
+}
+
+/// The geometry of one contact (world frame, metres).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactGeometry {
+    /// Signed depth: `> 0` overlap, `< 0` gap (m).
+    pub depth: f64,
+    /// Unit common normal, from body 1 towards body 2 (into the wall for a plane).
+    pub normal: DVec3,
+    /// Surface point of body 1 whose outward normal is `normal` (m).
+    pub point1: DVec3,
+    /// Surface point of body 2 whose outward normal is `−normal` (m).
+    pub point2: DVec3,
+    /// Midpoint of the two surface points: where forces act (m).
+    pub point: DVec3,
+    /// Radius-of-curvature tensor of body 1 at `point1` (m); `curvature1 · normal = 0`.
+    pub curvature1: DMat3,
+    /// Radius-of-curvature tensor of body 2 at `point2` (m); zero for a plane (infinite radius).
+    pub curvature2: DMat3,
+    /// Hertz effective radius `R* = 1/√det(W₁⁻¹ + W₂⁻¹)` (m), tangent plane only.
+    pub effective_radius: f64,
+    /// Newton iterations taken (0 for closed forms and immediate rejections).
+    pub iterations: u32,
+    /// How the result was obtained.
+    pub status: ContactStatus,
+}
+
+impl ContactGeometry {
+    /// True when the bodies overlap (`depth > 0`).
+    pub fn overlaps(&self) -> bool {
+        self.depth > 0.0
+    }
+}
+
+/// `W = (M − uuᵀ)/σ`, the radius-of-curvature tensor at the point with support offset `u`.
+pub(crate) fn curvature_tensor(m: DMat3, u: DVec3, sigma: f64) -> DMat3 {
+    let uu = DMat3::from_cols(u * u.x, u * u.y, u * u.z);
+    (m - uu) * (1.0 / sigma)
+}
+
+/// Hertz effective radius from the radius-of-curvature tensors at a contact with normal `n`.
+/// `w2 = None` stands for a flat partner (infinite radii).
+pub(crate) fn effective_radius(n: DVec3, w1: DMat3, w2: Option<DMat3>) -> f64 {
+    let (t1, t2) = n.any_orthonormal_pair();
+    let inv2 = |w: DMat3| {
+        let wt1 = w * t1;
+        let (a, b, d) = (t1.dot(wt1), t2.dot(wt1), t2.dot(w * t2));
+        let det = a * d - b * b;
+        [d / det, -b / det, a / det]
+    };
+    let k1 = inv2(w1);
+    let k = match w2 {
+        Some(w2) => {
+            let k2 = inv2(w2);
+            [k1[0] + k2[0], k1[1] + k2[1], k1[2] + k2[2]]
+        }
+        None => k1,
+    };
+    1.0 / (k[0] * k[2] - k[1] * k[1]).sqrt()
+}
+
+/// One evaluation of `δ` and the support offsets at a direction.
+#[derive(Clone, Copy)]
+struct Eval {
+    n: DVec3,
+    /// `M₁n/σ₁`: point1 − c1.
+    u1: DVec3,
+    /// `M₂n/σ₂`: c2 − point2.
+    u2: DVec3,
+    s1: f64,
+    s2: f64,
+    delta: f64,
+}
+
+#[inline(always)]
+fn eval(m1: &DMat3, m2: &DMat3, d: DVec3, n: DVec3) -> Eval {
+    let a1 = *m1 * n;
+    let a2 = *m2 * n;
+    let s1 = n.dot(a1).sqrt();
+    let s2 = n.dot(a2).sqrt();
+    Eval {
+        n,
+        u1: a1 / s1,
+        u2: a2 / s2,
+        s1,
+        s2,
+        delta: s1 + s2 - n.dot(d),
+    }
+}
+
+/// `δ` alone, for start selection.
+#[inline(always)]
+fn delta_at(m1: &DMat3, m2: &DMat3, d: DVec3, n: DVec3) -> f64 {
+    n.dot(*m1 * n).sqrt() + n.dot(*m2 * n).sqrt() - n.dot(d)
+}
+
+/// Contact geometry of two ellipsoids.
+///
+/// `warm_start` is the previous step's normal (from 1 to 2) for a persistent contact; `None`
+/// starts a new pair from the best of the centre line and the body axes. Exact spheres take the
+/// closed form [`sphere_sphere`](crate::sphere_sphere). Never panics; every field is finite.
+pub fn ellipsoid_ellipsoid(
+    e1: &Ellipsoid,
+    e2: &Ellipsoid,
+    warm_start: Option<DVec3>,
+    options: &SolverOptions,
+) -> ContactGeometry {
+    if e1.is_sphere() && e2.is_sphere() {
+        return crate::sphere_sphere(e1.center(), e1.semi_axes().x, e2.center(), e2.semi_axes().x);
+    }
+    let c1 = e1.center();
+    let d = e2.center() - c1;
+    let m1 = e1.shape_matrix();
+    let m2 = e2.shape_matrix();
+
+    let warm = warm_start
+        .filter(|w| w.is_finite())
+        .and_then(|w| w.try_normalize());
+    let start = match warm {
+        Some(n) => n,
+        None => cold_start(e1, e2, d),
+    };
+    let mut cur = eval(&m1, &m2, d, start);
+    let tol = options.angle_tolerance;
+    let mut iterations = 0;
+    let mut converged = false;
+
+    while iterations < options.max_iterations {
+        if options.stop_when_separated && cur.delta < 0.0 {
+            return separated(c1, d, cur, iterations);
+        }
+        iterations += 1;
+        let n = cur.n;
+        let (t1, t2) = n.any_orthonormal_pair();
+        let grad3 = cur.u1 + cur.u2 - d;
+        let g = [t1.dot(grad3), t2.dot(grad3)];
+
+        // Tangential Hessian W₁ + W₂ − δI in the basis (t1, t2); W t = (M t − u (u·t))/σ.
+        let (u1t1, u1t2) = (cur.u1.dot(t1), cur.u1.dot(t2));
+        let (u2t1, u2t2) = (cur.u2.dot(t1), cur.u2.dot(t2));
+        let (m1t1, m1t2) = (m1 * t1, m1 * t2);
+        let (m2t1, m2t2) = (m2 * t1, m2 * t2);
+        let (r1, r2) = (1.0 / cur.s1, 1.0 / cur.s2);
+        let h11 = (t1.dot(m1t1) - u1t1 * u1t1) * r1 + (t1.dot(m2t1) - u2t1 * u2t1) * r2 - cur.delta;
+        let h12 = (t1.dot(m1t2) - u1t1 * u1t2) * r1 + (t1.dot(m2t2) - u2t1 * u2t2) * r2;
+        let h22 = (t2.dot(m1t2) - u1t2 * u1t2) * r1 + (t2.dot(m2t2) - u2t2 * u2t2) * r2 - cur.delta;
+
+        // The gradient sums terms of size ~|d| + σ₁ + σ₂; below this it is round-off, and no
+        // f64 iteration can place the normal better (flat minima near branch points).
+        let noise = 8.0 * f64::EPSILON * (cur.s1 + cur.s2 + d.length());
+        let flat_gradient = g[0].abs() <= noise && g[1].abs() <= noise;
+        let (lambda_min, v) = min_eigen(h11, h12, h22);
+        let mut step = if flat_gradient {
+            if lambda_min >= -1e-9 * (h11.abs() + h22.abs()) {
+                converged = true;
+                break;
+            }
+            // A saddle or maximum of δ (deep tip-to-tip contact, or a start exactly on the axis):
+            // leave it along the direction of negative curvature; the line search picks the length.
+            [v[0] * options.max_step, v[1] * options.max_step]
+        } else {
+            newton_step(h11, h12, h22, lambda_min, g, options.max_step)
+        };
+        let mut theta = (step[0] * step[0] + step[1] * step[1]).sqrt();
+        if !(theta > tol) {
+            converged = true;
+            break;
+        }
+        let dir = (t1 * step[0] + t2 * step[1]) / theta;
+        let slope = g[0] * step[0] + g[1] * step[1]; // directional derivative · θ (< 0)
+        // Armijo backtracking: every accepted step lowers δ (up to round-off).
+        let mut next;
+        loop {
+            let (s, c) = theta.sin_cos();
+            let trial = (n * c + dir * s).normalize();
+            next = eval(&m1, &m2, d, trial);
+            let scale = theta / (step[0] * step[0] + step[1] * step[1]).sqrt();
+            if next.delta <= cur.delta + 1e-4 * slope * scale + noise || theta <= tol {
+                break;
+            }
+            theta *= 0.5;
+            step = [step[0] * 0.5, step[1] * 0.5];
+        }
+        cur = next;
+        if theta <= tol {
+            converged = true;
+            break;
+        }
+    }
+    if options.stop_when_separated && cur.delta < 0.0 {
+        return separated(c1, d, cur, iterations);
+    }
+    finish(
+        c1,
+        d,
+        &m1,
+        &m2,
+        cur,
+        iterations,
+        if converged {
+            ContactStatus::Converged
+        } else {
+            ContactStatus::NotConverged
+        },
+    )
+}
+
+/// The minimising step for gradient `g` and tangential Hessian `[[h11, h12], [h12, h22]]`:
+/// Newton when positive definite, Levenberg–Marquardt otherwise; capped at `max_step` radians.
+#[inline(always)]
+fn newton_step(
+    h11: f64,
+    h12: f64,
+    h22: f64,
+    lambda_min: f64,
+    g: [f64; 2],
+    max_step: f64,
+) -> [f64; 2] {
+    let gnorm = (g[0] * g[0] + g[1] * g[1]).sqrt();
+    // A shift keeps the step a descent direction of at most about `max_step` rad.
+    let floor = 1e-8 * (h11.abs() + h22.abs());
+    let shift = if lambda_min > floor {
+        0.0
+    } else {
+        floor - lambda_min + gnorm / max_step
+    };
+    let (a, b, c) = (h11 + shift, h12, h22 + shift);
+    let det = a * c - b * b;
+    let mut s = [-(c * g[0] - b * g[1]) / det, -(a * g[1] - b * g[0]) / det];
+    let len = (s[0] * s[0] + s[1] * s[1]).sqrt();
+    if !len.is_finite() {
+        // Degenerate Hessian (cannot happen for valid shapes; kept so nothing turns NaN):
+        // fall back to a capped gradient step.
+        return if gnorm > 0.0 {
+            [-g[0] / gnorm * max_step, -g[1] / gnorm * max_step]
+        } else {
+            [0.0, 0.0]
+        };
+    }
+    if len > max_step {
+        s = [s[0] * max_step / len, s[1] * max_step / len];
+    }
+    s
+}
+
+/// Smallest eigenvalue of `[[h11, h12], [h12, h22]]` and a unit eigenvector for it.
+#[inline(always)]
+fn min_eigen(h11: f64, h12: f64, h22: f64) -> (f64, [f64; 2]) {
+    let half_tr = 0.5 * (h11 + h22);
+    let disc = (0.25 * (h11 - h22) * (h11 - h22) + h12 * h12).sqrt();
+    let lambda = half_tr - disc;
+    // (h12, λ − h11) and (λ − h22, h12) both solve (H − λI)v = 0; take the better conditioned.
+    let (a, b) = ([h12, lambda - h11], [lambda - h22, h12]);
+    let v = if a[0] * a[0] + a[1] * a[1] >= b[0] * b[0] + b[1] * b[1] {
+        a
+    } else {
+        b
+    };
+    let len = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    if len > 0.0 {
+        (lambda, [v[0] / len, v[1] / len])
+    } else {
+        (lambda, [1.0, 0.0]) // H = λI: every direction is an eigenvector
+    }
+}
+
+/// The start for a new pair: the smallest-`δ` of the centre line and the six body axes signed
+/// towards the other body.
+fn cold_start(e1: &Ellipsoid, e2: &Ellipsoid, d: DVec3) -> DVec3 {
+    let (m1, m2) = (e1.shape_matrix(), e2.shape_matrix());
+    let mut best = d.try_normalize().unwrap_or(DVec3::X);
+    let mut best_delta = delta_at(&m1, &m2, d, best);
+    let (r1, r2) = (e1.rotation(), e2.rotation());
+    for axis in [
+        r1.x_axis, r1.y_axis, r1.z_axis, r2.x_axis, r2.y_axis, r2.z_axis,
+    ] {
+        let n = if axis.dot(d) < 0.0 { -axis } else { axis };
+        let delta = delta_at(&m1, &m2, d, n);
+        if delta < best_delta {
+            best = n;
+            best_delta = delta;
+        }
+    }
+    best
+}
+
+fn separated(c1: DVec3, d: DVec3, e: Eval, iterations: u32) -> ContactGeometry {
+    let point1 = c1 + e.u1;
+    let point2 = c1 + (d - e.u2);
+    ContactGeometry {
+        depth: e.delta,
+        normal: e.n,
+        point1,
+        point2,
+        point: c1 + 0.5 * (e.u1 + (d - e.u2)),
+        curvature1: DMat3::ZERO,
+        curvature2: DMat3::ZERO,
+        effective_radius: 0.0,
+        iterations,
+        status: ContactStatus::Separated,
+    }
+}
+
+fn finish(
+    c1: DVec3,
+    d: DVec3,
+    m1: &DMat3,
+    m2: &DMat3,
+    e: Eval,
+    iterations: u32,
+    status: ContactStatus,
+) -> ContactGeometry {
+    let curvature1 = curvature_tensor(*m1, e.u1, e.s1);
+    let curvature2 = curvature_tensor(*m2, e.u2, e.s2);
+    let rel2 = d - e.u2;
+    ContactGeometry {
+        depth: e.delta,
+        normal: e.n,
+        point1: c1 + e.u1,
+        point2: c1 + rel2,
+        point: c1 + 0.5 * (e.u1 + rel2),
+        curvature1,
+        curvature2,
+        effective_radius: effective_radius(e.n, curvature1, Some(curvature2)),
+        iterations,
+        status,
+    }
+}

@@ -1,0 +1,300 @@
+//! The ellipsoid shape: pose, shape matrix, support function, mass properties.
+
+use glam::{DMat3, DQuat, DVec3};
+
+use crate::Aabb;
+
+/// Largest accepted magnitude of a semi-axis or a centre coordinate (m).
+///
+/// Inside this range every intermediate of the contact routines stays far from f64 overflow
+/// (products of two lengths, divided by a third), so they can promise finite results.
+pub const MAX_LENGTH: f64 = 1e30;
+/// Smallest accepted semi-axis (m).
+pub const MIN_LENGTH: f64 = 1e-30;
+
+/// Why an [`Ellipsoid`] could not be built.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ShapeError {
+    /// A value is NaN or infinite.
+    #[error("{field} is not finite: {value:?}")]
+    NonFinite {
+        /// Which input (`center`, `semi_axes`, `quat_wxyz`).
+        field: &'static str,
+        /// The offending values.
+        value: Vec<f64>,
+    },
+    /// A semi-axis is zero, negative or outside `[MIN_LENGTH, MAX_LENGTH]`.
+    #[error(
+        "semi_axes[{index}] = {value:e} m is not allowed: semi-axes must lie in [1e-30, 1e30] m"
+    )]
+    SemiAxis {
+        /// 0, 1 or 2 (body x, y, z).
+        index: usize,
+        /// The offending value (m).
+        value: f64,
+    },
+    /// A centre coordinate is beyond `MAX_LENGTH`.
+    #[error("center[{index}] = {value:e} m is not allowed: |coordinates| must be at most 1e30 m")]
+    Center {
+        /// 0, 1 or 2 (world x, y, z).
+        index: usize,
+        /// The offending value (m).
+        value: f64,
+    },
+    /// A plane normal is the zero vector.
+    #[error("normal = {0:?} is the zero vector: a plane needs a direction")]
+    ZeroNormal([f64; 3]),
+    /// The quaternion has zero (or denormal) norm and cannot be normalised.
+    #[error("quat_wxyz = {0:?} has zero norm: it cannot be normalised to a rotation")]
+    ZeroQuaternion([f64; 4]),
+}
+
+/// A rigid ellipsoid.
+///
+/// Semi-axes `(a1, a2, a3)` lie along the body x, y, z axes; the unit quaternion rotates body
+/// coordinates to world coordinates. The world shape matrix `M = R diag(a1², a2², a3²) Rᵀ` is
+/// cached, so the contact routines never recompute it: the surface is `(x−c)ᵀ M⁻¹ (x−c) = 1`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ellipsoid {
+    center: DVec3,
+    orientation: DQuat,
+    semi_axes: DVec3,
+    rotation: DMat3,
+    shape: DMat3,
+}
+
+fn check_finite(field: &'static str, v: &[f64]) -> Result<(), ShapeError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(ShapeError::NonFinite {
+            field,
+            value: v.to_vec(),
+        })
+    }
+}
+
+impl Ellipsoid {
+    /// An ellipsoid with centre `center` (m, world), orientation `orientation` (body to world;
+    /// normalised here, so round-off away from unit length is fine) and semi-axes `semi_axes`
+    /// (m, along body x, y, z).
+    pub fn new(center: DVec3, orientation: DQuat, semi_axes: DVec3) -> Result<Self, ShapeError> {
+        check_finite("center", &center.to_array())?;
+        check_finite("semi_axes", &semi_axes.to_array())?;
+        let q = orientation;
+        let wxyz = [q.w, q.x, q.y, q.z];
+        check_finite("quat_wxyz", &wxyz)?;
+        for (index, value) in semi_axes.to_array().into_iter().enumerate() {
+            if !(MIN_LENGTH..=MAX_LENGTH).contains(&value) {
+                return Err(ShapeError::SemiAxis { index, value });
+            }
+        }
+        Self::check_center(center)?;
+        let norm = q.length();
+        if !(norm > 1e-150) {
+            return Err(ShapeError::ZeroQuaternion(wxyz));
+        }
+        let mut e = Ellipsoid {
+            center,
+            orientation: q / norm,
+            semi_axes,
+            rotation: DMat3::IDENTITY,
+            shape: DMat3::IDENTITY,
+        };
+        e.update_matrices();
+        Ok(e)
+    }
+
+    /// A sphere of radius `radius` (m) centred at `center`.
+    pub fn sphere(center: DVec3, radius: f64) -> Result<Self, ShapeError> {
+        Self::new(center, DQuat::IDENTITY, DVec3::splat(radius))
+    }
+
+    fn check_center(center: DVec3) -> Result<(), ShapeError> {
+        for (index, value) in center.to_array().into_iter().enumerate() {
+            if value.abs() > MAX_LENGTH {
+                return Err(ShapeError::Center { index, value });
+            }
+        }
+        Ok(())
+    }
+
+    fn update_matrices(&mut self) {
+        let r = DMat3::from_quat(self.orientation);
+        let a2 = self.semi_axes * self.semi_axes;
+        // M = R diag(a²) Rᵀ, built column by column and symmetrised exactly.
+        let rd = DMat3::from_cols(r.x_axis * a2.x, r.y_axis * a2.y, r.z_axis * a2.z);
+        let m = rd * r.transpose();
+        self.rotation = r;
+        self.shape = (m + m.transpose()) * 0.5;
+    }
+
+    /// Moves the body to a new pose (centre in m, orientation body to world, renormalised).
+    pub fn set_pose(&mut self, center: DVec3, orientation: DQuat) -> Result<(), ShapeError> {
+        *self = Self::new(center, orientation, self.semi_axes)?;
+        Ok(())
+    }
+
+    /// Centre (m, world).
+    pub fn center(&self) -> DVec3 {
+        self.center
+    }
+    /// Unit quaternion, body to world.
+    pub fn orientation(&self) -> DQuat {
+        self.orientation
+    }
+    /// Semi-axes along body x, y, z (m).
+    pub fn semi_axes(&self) -> DVec3 {
+        self.semi_axes
+    }
+    /// Rotation matrix, body to world: its columns are the body axes in world coordinates.
+    pub fn rotation(&self) -> DMat3 {
+        self.rotation
+    }
+    /// World shape matrix `M = R diag(a1², a2², a3²) Rᵀ` (m²).
+    pub fn shape_matrix(&self) -> DMat3 {
+        self.shape
+    }
+    /// True when all three semi-axes are exactly equal: the closed-form sphere paths apply.
+    pub fn is_sphere(&self) -> bool {
+        self.semi_axes.x == self.semi_axes.y && self.semi_axes.y == self.semi_axes.z
+    }
+    /// Smallest semi-axis (m): the length scale of every relative tolerance.
+    pub fn min_semi_axis(&self) -> f64 {
+        self.semi_axes.min_element()
+    }
+    /// Radius of the smallest sphere about the centre that contains the body (m).
+    pub fn bounding_radius(&self) -> f64 {
+        self.semi_axes.max_element()
+    }
+
+    /// Support function `h(n) = n·c + √(nᵀMn)` (m) for a unit direction `n` (world).
+    pub fn support(&self, n: DVec3) -> f64 {
+        n.dot(self.center) + n.dot(self.shape * n).sqrt()
+    }
+
+    /// The surface point whose outward unit normal is `n`: `c + Mn/√(nᵀMn)` (m, world).
+    pub fn support_point(&self, n: DVec3) -> DVec3 {
+        let mn = self.shape * n;
+        self.center + mn / n.dot(mn).sqrt()
+    }
+
+    /// Radius-of-curvature tensor at the surface point with unit normal `n` (m, world frame).
+    ///
+    /// It is the derivative of the support point with respect to the normal,
+    /// `W = M/σ − (Mn)(Mn)ᵀ/σ³` with `σ = √(nᵀMn)`: symmetric, `W n = 0`, and restricted to the
+    /// tangent plane its eigenvalues are the two principal radii of curvature.
+    pub fn radius_of_curvature(&self, n: DVec3) -> DMat3 {
+        let mn = self.shape * n;
+        let sigma = n.dot(mn).sqrt();
+        crate::contact::curvature_tensor(self.shape, mn / sigma, sigma)
+    }
+
+    /// True when `x` (m, world) lies inside or on the surface.
+    pub fn contains(&self, x: DVec3) -> bool {
+        let local = self.rotation.transpose() * (x - self.center);
+        (local / self.semi_axes).length_squared() <= 1.0
+    }
+
+    /// Volume `4/3 π a1 a2 a3` (m³).
+    pub fn volume(&self) -> f64 {
+        4.0 / 3.0 * std::f64::consts::PI * self.semi_axes.element_product()
+    }
+
+    /// Mass for a density in kg/m³ (kg).
+    pub fn mass(&self, density: f64) -> f64 {
+        density * self.volume()
+    }
+
+    /// Principal moments of inertia about the body x, y, z axes through the centre (kg m²):
+    /// `m/5 · (a2² + a3², a1² + a3², a1² + a2²)`.
+    pub fn principal_inertia(&self, density: f64) -> DVec3 {
+        let m = self.mass(density);
+        let s = self.semi_axes * self.semi_axes;
+        DVec3::new(s.y + s.z, s.x + s.z, s.x + s.y) * (m / 5.0)
+    }
+
+    /// Tight axis-aligned bounding box (m, world): half-extent `√M_ii` along world axis i.
+    pub fn aabb(&self) -> Aabb {
+        let m = self.shape;
+        let half = DVec3::new(m.x_axis.x, m.y_axis.y, m.z_axis.z).map(f64::sqrt);
+        Aabb {
+            min: self.center - half,
+            max: self.center + half,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn body() -> Ellipsoid {
+        let q = DQuat::from_euler(glam::EulerRot::ZYX, 0.3, -0.7, 1.1);
+        Ellipsoid::new(DVec3::new(1.0, -2.0, 0.5), q, DVec3::new(3.0, 2.0, 1.0)).unwrap()
+    }
+
+    #[test]
+    fn support_point_lies_on_surface_with_given_normal() {
+        let e = body();
+        for n in [
+            DVec3::X,
+            DVec3::new(1.0, 2.0, -3.0).normalize(),
+            DVec3::NEG_Z,
+        ] {
+            let p = e.support_point(n);
+            let local = e.rotation().transpose() * (p - e.center());
+            assert!(((local / e.semi_axes()).length_squared() - 1.0).abs() < 1e-14);
+            // The outward normal of the surface there is ∝ M⁻¹(p − c).
+            let grad = e.shape_matrix().inverse() * (p - e.center());
+            assert!((grad.normalize() - n).length() < 1e-12);
+            assert!((e.support(n) - n.dot(p)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn aabb_is_tight() {
+        let e = body();
+        let b = e.aabb();
+        // The box touches the surface: the support point along +x has x = max.x.
+        assert!((e.support_point(DVec3::X).x - b.max.x).abs() < 1e-12);
+        assert!((e.support_point(DVec3::NEG_Y).y - b.min.y).abs() < 1e-12);
+    }
+
+    #[test]
+    fn mass_properties() {
+        let e = Ellipsoid::new(DVec3::ZERO, DQuat::IDENTITY, DVec3::new(1.0, 2.0, 3.0)).unwrap();
+        let v = 4.0 / 3.0 * std::f64::consts::PI * 6.0;
+        assert!((e.volume() - v).abs() < 1e-12);
+        let i = e.principal_inertia(2.0);
+        assert!((i.x - 2.0 * v / 5.0 * 13.0).abs() < 1e-9);
+        assert!((i.z - 2.0 * v / 5.0 * 5.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn bad_inputs_are_named() {
+        let err = Ellipsoid::new(DVec3::ZERO, DQuat::IDENTITY, DVec3::new(1.0, 0.0, 1.0));
+        assert!(matches!(err, Err(ShapeError::SemiAxis { index: 1, .. })));
+        let err = Ellipsoid::new(
+            DVec3::ZERO,
+            DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0),
+            DVec3::ONE,
+        );
+        assert!(matches!(err, Err(ShapeError::ZeroQuaternion(_))));
+        let err = Ellipsoid::new(DVec3::new(f64::NAN, 0.0, 0.0), DQuat::IDENTITY, DVec3::ONE);
+        assert!(matches!(
+            err,
+            Err(ShapeError::NonFinite {
+                field: "center",
+                ..
+            })
+        ));
+        // Off-unit quaternions are normalised.
+        let e = Ellipsoid::new(
+            DVec3::ZERO,
+            DQuat::from_xyzw(0.0, 0.0, 0.0, 1.0 + 1e-9),
+            DVec3::ONE,
+        );
+        assert!((e.unwrap().orientation().length() - 1.0).abs() < 1e-15);
+    }
+}

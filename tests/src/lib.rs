@@ -1,0 +1,1 @@
+//! Workspace tests live in `tests/tests/*.rs`; this library is empty on purpose.
