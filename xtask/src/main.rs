@@ -1,1 +1,78 @@
-fn main() {}
+//! `cargo xtask`: project automation (matklad's xtask convention).
+//!
+//! * `cargo xtask ci` — everything CI checks: formatting, clippy with warnings denied, the
+//!   workspace tests, each criterion bench once (`--test`), and the contact-kernel fuzz.
+//! * `cargo xtask fuzz-geometry [--pairs N] [--seed S]` — random contact pairs with aspect ratios
+//!   up to 20:1: no panic, no NaN; prints non-convergence rates and iteration distributions.
+
+use std::process::Command;
+
+use anyhow::{Context, bail};
+use clap::{Parser, Subcommand};
+
+mod fuzz_geometry;
+
+#[derive(Parser)]
+#[command(about = "micromorph project tasks")]
+struct Cli {
+    #[command(subcommand)]
+    task: Task,
+}
+
+#[derive(Subcommand)]
+enum Task {
+    /// Format check, clippy -D warnings, tests, benches in test mode, geometry fuzz.
+    Ci,
+    /// Fuzz the contact kernel and report convergence statistics.
+    FuzzGeometry {
+        /// Number of random pairs (each solved cold, exact, and warm).
+        #[arg(long, default_value_t = 100_000)]
+        pairs: usize,
+        /// Seed of the pair generator.
+        #[arg(long, default_value_t = 2026)]
+        seed: u64,
+    },
+}
+
+fn main() -> anyhow::Result<()> {
+    match Cli::parse().task {
+        Task::Ci => ci(),
+        Task::FuzzGeometry { pairs, seed } => {
+            let report = fuzz_geometry::run(pairs, seed);
+            println!("{report}");
+            report.check()
+        }
+    }
+}
+
+fn cargo(args: &[&str]) -> anyhow::Result<()> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    eprintln!("xtask: cargo {}", args.join(" "));
+    let status = Command::new(&cargo)
+        .args(args)
+        .status()
+        .with_context(|| format!("cannot start {cargo}"))?;
+    if !status.success() {
+        bail!("`cargo {}` failed ({status})", args.join(" "));
+    }
+    Ok(())
+}
+
+fn ci() -> anyhow::Result<()> {
+    cargo(&["fmt", "--all", "--", "--check"])?;
+    cargo(&[
+        "clippy",
+        "--workspace",
+        "--all-targets",
+        "--",
+        "-D",
+        "warnings",
+    ])?;
+    cargo(&["test", "--workspace"])?;
+    cargo(&["bench", "-p", "benches", "--", "--test"])?;
+    let report = fuzz_geometry::run(100_000, 2026);
+    println!("{report}");
+    report.check()?;
+    eprintln!("xtask ci: all checks passed");
+    Ok(())
+}

@@ -156,31 +156,28 @@ impl ContactGeometry {
     }
 }
 
-/// `W = (M − uuᵀ)/σ`, the radius-of-curvature tensor at the point with support offset `u`.
-pub(crate) fn curvature_tensor(m: DMat3, u: DVec3, sigma: f64) -> DMat3 {
+/// `W = (M − uuᵀ)/σ`, the radius-of-curvature tensor at the point with support offset `u`;
+/// `inv_sigma = 1/σ`.
+#[inline(always)]
+pub(crate) fn curvature_tensor(m: DMat3, u: DVec3, inv_sigma: f64) -> DMat3 {
     let uu = DMat3::from_cols(u * u.x, u * u.y, u * u.z);
-    (m - uu) * (1.0 / sigma)
+    (m - uu) * inv_sigma
 }
 
-/// Hertz effective radius from the radius-of-curvature tensors at a contact with normal `n`.
-/// `w2 = None` stands for a flat partner (infinite radii).
-pub(crate) fn effective_radius(n: DVec3, w1: DMat3, w2: Option<DMat3>) -> f64 {
-    let (t1, t2) = n.any_orthonormal_pair();
-    let inv2 = |w: DMat3| {
-        let wt1 = w * t1;
-        let (a, b, d) = (t1.dot(wt1), t2.dot(wt1), t2.dot(w * t2));
-        let det = a * d - b * b;
-        [d / det, -b / det, a / det]
-    };
-    let k1 = inv2(w1);
-    let k = match w2 {
-        Some(w2) => {
-            let k2 = inv2(w2);
-            [k1[0] + k2[0], k1[1] + k2[1], k1[2] + k2[2]]
-        }
-        None => k1,
-    };
-    1.0 / (k[0] * k[2] - k[1] * k[1]).sqrt()
+/// Determinant of a tangent-plane tensor `W` (symmetric, `W n = 0`) restricted to the tangent
+/// plane: with one eigenvalue zero it equals the second invariant, the sum of the principal 2×2
+/// minors. No tangent basis needed.
+#[inline(always)]
+pub(crate) fn tangent_det(w: &DMat3) -> f64 {
+    let (x, y, z) = (w.x_axis, w.y_axis, w.z_axis);
+    (x.x * y.y - x.y * x.y) + (x.x * z.z - x.z * x.z) + (y.y * z.z - y.z * y.z)
+}
+
+/// Hertz effective radius `R* = 1/√det(W₁⁻¹ + W₂⁻¹)` of two curved surfaces, computed as
+/// `√(det W₁ det W₂ / det(W₁ + W₂))` (since `W₁⁻¹ + W₂⁻¹ = W₁⁻¹ (W₁ + W₂) W₂⁻¹` in the plane).
+#[inline(always)]
+pub(crate) fn effective_radius(w1: &DMat3, w2: &DMat3) -> f64 {
+    (tangent_det(w1) * tangent_det(w2) / tangent_det(&(*w1 + *w2))).sqrt()
 }
 
 /// One evaluation of `δ` and the support offsets at a direction.
@@ -193,6 +190,9 @@ struct Eval {
     u2: DVec3,
     s1: f64,
     s2: f64,
+    /// `1/σ₁`, `1/σ₂`.
+    r1: f64,
+    r2: f64,
     delta: f64,
 }
 
@@ -202,12 +202,17 @@ fn eval(m1: &DMat3, m2: &DMat3, d: DVec3, n: DVec3) -> Eval {
     let a2 = *m2 * n;
     let s1 = n.dot(a1).sqrt();
     let s2 = n.dot(a2).sqrt();
+    // One division for both reciprocals: divisions and roots bound this kernel's latency.
+    let inv = 1.0 / (s1 * s2);
+    let (r1, r2) = (s2 * inv, s1 * inv);
     Eval {
         n,
-        u1: a1 / s1,
-        u2: a2 / s2,
+        u1: a1 * r1,
+        u2: a2 * r2,
         s1,
         s2,
+        r1,
+        r2,
         delta: s1 + s2 - n.dot(d),
     }
 }
@@ -245,9 +250,11 @@ pub fn ellipsoid_ellipsoid(
         None => cold_start(e1, e2, d),
     };
     let mut cur = eval(&m1, &m2, d, start);
-    let tol = options.angle_tolerance;
+    let d_len = d.length();
+    let tol2 = options.angle_tolerance * options.angle_tolerance;
     let mut iterations = 0;
     let mut converged = false;
+    let mut prev_newton_theta2: Option<f64> = None;
 
     while iterations < options.max_iterations {
         if options.stop_when_separated && cur.delta < 0.0 {
@@ -264,17 +271,19 @@ pub fn ellipsoid_ellipsoid(
         let (u2t1, u2t2) = (cur.u2.dot(t1), cur.u2.dot(t2));
         let (m1t1, m1t2) = (m1 * t1, m1 * t2);
         let (m2t1, m2t2) = (m2 * t1, m2 * t2);
-        let (r1, r2) = (1.0 / cur.s1, 1.0 / cur.s2);
+        let (r1, r2) = (cur.r1, cur.r2);
         let h11 = (t1.dot(m1t1) - u1t1 * u1t1) * r1 + (t1.dot(m2t1) - u2t1 * u2t1) * r2 - cur.delta;
         let h12 = (t1.dot(m1t2) - u1t1 * u1t2) * r1 + (t1.dot(m2t2) - u2t1 * u2t2) * r2;
         let h22 = (t2.dot(m1t2) - u1t2 * u1t2) * r1 + (t2.dot(m2t2) - u2t2 * u2t2) * r2 - cur.delta;
 
         // The gradient sums terms of size ~|d| + σ₁ + σ₂; below this it is round-off, and no
         // f64 iteration can place the normal better (flat minima near branch points).
-        let noise = 8.0 * f64::EPSILON * (cur.s1 + cur.s2 + d.length());
+        let noise = 8.0 * f64::EPSILON * (cur.s1 + cur.s2 + d_len);
         let flat_gradient = g[0].abs() <= noise && g[1].abs() <= noise;
-        let (lambda_min, v) = min_eigen(h11, h12, h22);
-        let mut step = if flat_gradient {
+        let positive_definite = h11 > 0.0 && h11 * h22 - h12 * h12 > 1e-16 * h11 * h22.abs();
+        let mut pure_newton = false;
+        let step = if flat_gradient {
+            let (lambda_min, v) = min_eigen(h11, h12, h22);
             if lambda_min >= -1e-9 * (h11.abs() + h22.abs()) {
                 converged = true;
                 break;
@@ -282,33 +291,71 @@ pub fn ellipsoid_ellipsoid(
             // A saddle or maximum of δ (deep tip-to-tip contact, or a start exactly on the axis):
             // leave it along the direction of negative curvature; the line search picks the length.
             [v[0] * options.max_step, v[1] * options.max_step]
+        } else if positive_definite {
+            let inv_det = 1.0 / (h11 * h22 - h12 * h12);
+            let s = [
+                (h12 * g[1] - h22 * g[0]) * inv_det,
+                (h12 * g[0] - h11 * g[1]) * inv_det,
+            ];
+            let len2 = s[0] * s[0] + s[1] * s[1];
+            if len2 <= options.max_step * options.max_step {
+                pure_newton = true;
+                s
+            } else {
+                let f = options.max_step / len2.sqrt();
+                [s[0] * f, s[1] * f]
+            }
         } else {
-            newton_step(h11, h12, h22, lambda_min, g, options.max_step)
+            let (lambda_min, _) = min_eigen(h11, h12, h22);
+            levenberg_marquardt_step(h11, h12, h22, lambda_min, g, options.max_step)
         };
-        let mut theta = (step[0] * step[0] + step[1] * step[1]).sqrt();
-        if !(theta > tol) {
+        let full2 = step[0] * step[0] + step[1] * step[1];
+        if !(full2 > tol2) {
             converged = true;
             break;
         }
-        let dir = (t1 * step[0] + t2 * step[1]) / theta;
-        let slope = g[0] * step[0] + g[1] * step[1]; // directional derivative · θ (< 0)
-        // Armijo backtracking: every accepted step lowers δ (up to round-off).
+        let slope = g[0] * step[0] + g[1] * step[1]; // derivative along the full step (< 0)
+        // Armijo backtracking: every accepted step lowers δ (up to round-off). The trial normal
+        // is the retraction n + θ·(step direction), renormalised: no trigonometry needed.
+        let mut frac = 1.0;
         let mut next;
         loop {
-            let (s, c) = theta.sin_cos();
-            let trial = (n * c + dir * s).normalize();
-            next = eval(&m1, &m2, d, trial);
-            let scale = theta / (step[0] * step[0] + step[1] * step[1]).sqrt();
-            if next.delta <= cur.delta + 1e-4 * slope * scale + noise || theta <= tol {
+            let trial = n + (t1 * step[0] + t2 * step[1]) * frac;
+            // |n + θt|² = 1 + θ² exactly for orthonormal n, t; small steps use the series of
+            // 1/√(1 + θ²), exact to round-off below θ = 1e-3, which saves a root and a division.
+            let theta2 = full2 * frac * frac;
+            let inv_len = if theta2 < 1e-6 {
+                1.0 - theta2 * (0.5 - 0.375 * theta2)
+            } else {
+                1.0 / (1.0 + theta2).sqrt()
+            };
+            next = eval(&m1, &m2, d, trial * inv_len);
+            if next.delta <= cur.delta + 1e-4 * slope * frac + noise || theta2 <= tol2 {
                 break;
             }
-            theta *= 0.5;
-            step = [step[0] * 0.5, step[1] * 0.5];
+            frac *= 0.5;
+            pure_newton = false;
         }
         cur = next;
-        if theta <= tol {
+        let theta2 = full2 * frac * frac;
+        if theta2 <= tol2 {
             converged = true;
             break;
+        }
+        // Two full Newton steps in a row measure the quadratic contraction θₖ ≈ C θₖ₋₁²; when the
+        // next step is predicted below tolerance, the current iterate is already converged and
+        // one Hessian evaluation is saved (the common warm-start case: 2 iterations, not 3).
+        // In squares: (θ³/θₖ₋₁²)² ≤ tol², free of roots and divisions.
+        if pure_newton {
+            if let Some(prev2) = prev_newton_theta2 {
+                if theta2 * theta2 * theta2 <= tol2 * prev2 * prev2 {
+                    converged = true;
+                    break;
+                }
+            }
+            prev_newton_theta2 = Some(theta2);
+        } else {
+            prev_newton_theta2 = None;
         }
     }
     if options.stop_when_separated && cur.delta < 0.0 {
@@ -329,10 +376,10 @@ pub fn ellipsoid_ellipsoid(
     )
 }
 
-/// The minimising step for gradient `g` and tangential Hessian `[[h11, h12], [h12, h22]]`:
-/// Newton when positive definite, Levenberg–Marquardt otherwise; capped at `max_step` radians.
-#[inline(always)]
-fn newton_step(
+/// A Levenberg–Marquardt step for gradient `g` where the tangential Hessian
+/// `[[h11, h12], [h12, h22]]` (smallest eigenvalue `lambda_min`) is not positive definite: the
+/// shift makes it so and keeps the step near `max_step` rad, a guaranteed descent direction.
+fn levenberg_marquardt_step(
     h11: f64,
     h12: f64,
     h22: f64,
@@ -341,20 +388,15 @@ fn newton_step(
     max_step: f64,
 ) -> [f64; 2] {
     let gnorm = (g[0] * g[0] + g[1] * g[1]).sqrt();
-    // A shift keeps the step a descent direction of at most about `max_step` rad.
     let floor = 1e-8 * (h11.abs() + h22.abs());
-    let shift = if lambda_min > floor {
-        0.0
-    } else {
-        floor - lambda_min + gnorm / max_step
-    };
+    let shift = floor - lambda_min + gnorm / max_step;
     let (a, b, c) = (h11 + shift, h12, h22 + shift);
     let det = a * c - b * b;
     let mut s = [-(c * g[0] - b * g[1]) / det, -(a * g[1] - b * g[0]) / det];
     let len = (s[0] * s[0] + s[1] * s[1]).sqrt();
-    if !len.is_finite() {
-        // Degenerate Hessian (cannot happen for valid shapes; kept so nothing turns NaN):
-        // fall back to a capped gradient step.
+    if !len.is_finite() || len == 0.0 {
+        // Degenerate shift (cannot happen for valid shapes; kept so nothing turns NaN):
+        // a capped gradient step.
         return if gnorm > 0.0 {
             [-g[0] / gnorm * max_step, -g[1] / gnorm * max_step]
         } else {
@@ -434,8 +476,8 @@ fn finish(
     iterations: u32,
     status: ContactStatus,
 ) -> ContactGeometry {
-    let curvature1 = curvature_tensor(*m1, e.u1, e.s1);
-    let curvature2 = curvature_tensor(*m2, e.u2, e.s2);
+    let curvature1 = curvature_tensor(*m1, e.u1, e.r1);
+    let curvature2 = curvature_tensor(*m2, e.u2, e.r2);
     let rel2 = d - e.u2;
     ContactGeometry {
         depth: e.delta,
@@ -445,7 +487,7 @@ fn finish(
         point: c1 + 0.5 * (e.u1 + rel2),
         curvature1,
         curvature2,
-        effective_radius: effective_radius(e.n, curvature1, Some(curvature2)),
+        effective_radius: effective_radius(&curvature1, &curvature2),
         iterations,
         status,
     }

@@ -187,7 +187,7 @@ impl Ellipsoid {
     pub fn radius_of_curvature(&self, n: DVec3) -> DMat3 {
         let mn = self.shape * n;
         let sigma = n.dot(mn).sqrt();
-        crate::contact::curvature_tensor(self.shape, mn / sigma, sigma)
+        crate::contact::curvature_tensor(self.shape, mn / sigma, 1.0 / sigma)
     }
 
     /// True when `x` (m, world) lies inside or on the surface.

@@ -2,7 +2,7 @@
 
 use glam::{DMat3, DVec3};
 
-use crate::contact::{curvature_tensor, effective_radius};
+use crate::contact::{curvature_tensor, tangent_det};
 use crate::{ContactGeometry, ContactStatus, Ellipsoid, ShapeError};
 
 /// An infinite plane wall. The solid side is `(x − point)·normal ≤ 0`; `normal` (unit) points
@@ -54,12 +54,13 @@ pub fn ellipsoid_plane(e: &Ellipsoid, plane: &Plane) -> ContactGeometry {
     let shape = e.shape_matrix();
     let a = shape * m;
     let sigma = m.dot(a).sqrt();
-    let u = a / sigma;
+    let inv_sigma = 1.0 / sigma;
+    let u = a * inv_sigma;
     let c = e.center();
     let depth = sigma - (c - plane.point).dot(m);
     let point1 = c - u;
     let point2 = point1 + m * depth;
-    let curvature1 = curvature_tensor(shape, u, sigma);
+    let curvature1 = curvature_tensor(shape, u, inv_sigma);
     ContactGeometry {
         depth,
         normal: -m,
@@ -68,7 +69,7 @@ pub fn ellipsoid_plane(e: &Ellipsoid, plane: &Plane) -> ContactGeometry {
         point: point1 + m * (0.5 * depth),
         curvature1,
         curvature2: DMat3::ZERO,
-        effective_radius: effective_radius(m, curvature1, None),
+        effective_radius: tangent_det(&curvature1).sqrt(),
         iterations: 0,
         status: ContactStatus::ClosedForm,
     }
