@@ -310,7 +310,7 @@ pub fn ellipsoid_ellipsoid(
             levenberg_marquardt_step(h11, h12, h22, lambda_min, g, options.max_step)
         };
         let full2 = step[0] * step[0] + step[1] * step[1];
-        if !(full2 > tol2) {
+        if full2 <= tol2 || full2.is_nan() {
             converged = true;
             break;
         }
@@ -347,11 +347,11 @@ pub fn ellipsoid_ellipsoid(
         // one Hessian evaluation is saved (the common warm-start case: 2 iterations, not 3).
         // In squares: (θ³/θₖ₋₁²)² ≤ tol², free of roots and divisions.
         if pure_newton {
-            if let Some(prev2) = prev_newton_theta2 {
-                if theta2 * theta2 * theta2 <= tol2 * prev2 * prev2 {
-                    converged = true;
-                    break;
-                }
+            if let Some(prev2) = prev_newton_theta2
+                && theta2 * theta2 * theta2 <= tol2 * prev2 * prev2
+            {
+                converged = true;
+                break;
             }
             prev_newton_theta2 = Some(theta2);
         } else {

@@ -91,7 +91,7 @@ impl Ellipsoid {
         }
         Self::check_center(center)?;
         let norm = q.length();
-        if !(norm > 1e-150) {
+        if norm <= 1e-150 {
             return Err(ShapeError::ZeroQuaternion(wxyz));
         }
         let mut e = Ellipsoid {

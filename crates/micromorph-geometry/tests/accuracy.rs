@@ -248,7 +248,7 @@ fn planes_random_normals_and_lying_flat() {
         let c = ellipsoid_plane(&e, &plane);
         // Reference in double-double: the minimum over the body of (x − q)·m is exact at the
         // support point; evaluate δ = √(mᵀMm) − (c − q)·m from the rebuilt shape.
-        let r = micromorph_testkit::reference::plane_depth(&e, q0, m);
+        let r = reference::plane_depth(&e, q0, m);
         let tol = 1e-8 * r.abs() + 1e-12 * a.z;
         assert!(
             (c.depth - r).abs() <= tol,

@@ -125,11 +125,11 @@ impl V3 {
         self.0[0] * b.0[0] + self.0[1] * b.0[1] + self.0[2] * b.0[2]
     }
     /// Componentwise sum.
-    pub fn add(self, b: V3) -> V3 {
+    pub fn plus(self, b: V3) -> V3 {
         V3([self.0[0] + b.0[0], self.0[1] + b.0[1], self.0[2] + b.0[2]])
     }
     /// Componentwise difference.
-    pub fn sub(self, b: V3) -> V3 {
+    pub fn minus(self, b: V3) -> V3 {
         V3([self.0[0] - b.0[0], self.0[1] - b.0[1], self.0[2] - b.0[2]])
     }
     /// Scaling.

@@ -10,8 +10,8 @@
 //! ```
 //! use micromorph_testkit::{Rng, samples};
 //! let mut rng = Rng::new(7);
-//! let pair = samples::touching_pair(&mut rng, samples::project_axes(&mut rng),
-//!                                   samples::project_axes(&mut rng), 1e-6);
+//! let (a1, a2) = (samples::project_axes(&mut rng), samples::project_axes(&mut rng));
+//! let pair = samples::touching_pair(&mut rng, a1, a2, 1e-6);
 //! let r = micromorph_testkit::reference::contact(&pair.body1, &pair.body2);
 //! assert!((r.depth - pair.depth).abs() < 1e-15);
 //! ```

@@ -96,7 +96,7 @@ impl Problem {
         Problem {
             m1: shape_dd(e1.orientation(), e1.semi_axes()),
             m2: shape_dd(e2.orientation(), e2.semi_axes()),
-            d: c2.sub(c1),
+            d: c2.minus(c1),
             c1,
         }
     }
@@ -118,7 +118,7 @@ impl Problem {
             let u1 = a1.scale(one / s1);
             let u2 = a2.scale(one / s2);
             let delta = s1 + s2 - n.dot(self.d);
-            let g3 = u1.add(u2).sub(self.d);
+            let g3 = u1.plus(u2).minus(self.d);
             let (t1, t2) = basis(n);
             let g = [t1.dot(g3), t2.dot(g3)];
             let w =
@@ -146,11 +146,13 @@ impl Problem {
             let cap = if len > 0.3 { 0.3 / len } else { 1.0 };
             let capd = Dd::from_f64(cap);
             n = n
-                .add(t1.scale(step[0] * capd))
-                .add(t2.scale(step[1] * capd))
+                .plus(t1.scale(step[0] * capd))
+                .plus(t2.scale(step[1] * capd))
                 .normalize();
             if len < 1e-28 || gn < 1e-30 * scale {
-                let point = self.c1.add(u1.add(self.d.sub(u2)).scale(Dd::from_f64(0.5)));
+                let point = self
+                    .c1
+                    .plus(u1.plus(self.d.minus(u2)).scale(Dd::from_f64(0.5)));
                 let nf = n.to_f64();
                 return Some(LocalMin {
                     depth: delta.to_f64(),
@@ -169,7 +171,7 @@ fn basis(n: V3) -> (V3, V3) {
     let nf = DVec3::from_array(n.to_f64());
     let (a, _) = nf.any_orthonormal_pair();
     let a = V3::from_f64(a.to_array());
-    let t1 = a.sub(n.scale(n.dot(a))).normalize();
+    let t1 = a.minus(n.scale(n.dot(a))).normalize();
     let (x, y) = (n.0, t1.0);
     let t2 = V3([
         x[1] * y[2] - x[2] * y[1],
@@ -202,10 +204,11 @@ pub fn contact(e1: &Ellipsoid, e2: &Ellipsoid) -> Reference {
     }
     let mut minima: Vec<LocalMin> = Vec::new();
     for (_, n) in starts {
-        if let Some(m) = p.polish(n) {
-            if m.hessian_min > 0.0 && minima.iter().all(|o| o.normal.dot(m.normal) < 1.0 - 1e-12) {
-                minima.push(m);
-            }
+        if let Some(m) = p.polish(n)
+            && m.hessian_min > 0.0
+            && minima.iter().all(|o| o.normal.dot(m.normal) < 1.0 - 1e-12)
+        {
+            minima.push(m);
         }
     }
     minima.sort_by(|a, b| a.depth.total_cmp(&b.depth));
@@ -240,6 +243,6 @@ pub fn fibonacci(count: usize) -> impl Iterator<Item = DVec3> {
 pub fn plane_depth(e: &Ellipsoid, point: DVec3, normal: DVec3) -> f64 {
     let m = shape_dd(e.orientation(), e.semi_axes());
     let n = V3::from_f64(normal.to_array()).normalize();
-    let rel = V3::from_f64(e.center().to_array()).sub(V3::from_f64(point.to_array()));
+    let rel = V3::from_f64(e.center().to_array()).minus(V3::from_f64(point.to_array()));
     (m.mul(n).dot(n).sqrt() - rel.dot(n)).to_f64()
 }

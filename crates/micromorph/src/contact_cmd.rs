@@ -152,7 +152,7 @@ fn body(case: &Map<String, Value>, key: &str) -> Result<Ellipsoid, String> {
     let axes = numbers::<3>(b, key, "semi_axes")?;
     let q = numbers::<4>(b, key, "quat_wxyz")?;
     for (i, a) in axes.iter().enumerate() {
-        if !(*a > 0.0) {
+        if *a <= 0.0 {
             return Err(format!(
                 "{key}.semi_axes[{i}]: {a} m is not allowed: semi-axes must be positive"
             ));
