@@ -1,0 +1,488 @@
+//! One averaging domain split into RVEs: σ', ρ', ξ per RVE and s, m, σ^Ω, σ of the domain.
+#![allow(
+    clippy::needless_range_loop,
+    reason = "index loops mirror the tensor formulas they implement"
+)]
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+
+/// A second-order tensor, row-major: `t[i][j]`.
+pub type Tensor2 = [[f64; 3]; 3];
+/// A third-order tensor `t[l][k][m]` (for the couple stress, `m` is the arm index).
+pub type Tensor3 = [[[f64; 3]; 3]; 3];
+
+/// A particle record (SI units, world frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Particle {
+    /// Stable id, referenced by contacts.
+    pub id: u64,
+    /// Centre of mass (m).
+    pub position: DVec3,
+    /// Mass (kg).
+    pub mass: f64,
+    /// Velocity (m/s).
+    pub velocity: DVec3,
+    /// Acceleration (m/s²).
+    pub acceleration: DVec3,
+}
+
+/// A particle–particle contact record.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    /// Id of particle p (the force is the force on p).
+    pub p: u64,
+    /// Id of particle q.
+    pub q: u64,
+    /// Contact point (m).
+    pub point: DVec3,
+    /// Surface point on p (m), needed by [`ContactRule::BothPointsInside`].
+    pub point_p: Option<DVec3>,
+    /// Surface point on q (m).
+    pub point_q: Option<DVec3>,
+    /// Total force on p from q (N), tension positive convention: repulsion gives `b·f < 0`.
+    pub force: DVec3,
+}
+
+/// An axis-aligned averaging domain split into `rves[0] × rves[1] × rves[2]` equal RVE boxes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DomainBox {
+    /// Lower corner (m).
+    pub min: DVec3,
+    /// Upper corner (m).
+    pub max: DVec3,
+    /// RVE counts along x, y, z.
+    pub rves: [usize; 3],
+}
+
+/// Faces used for the couple-stress divergence term `D` of σ.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Faces {
+    /// RVE faces on the domain boundary Γ, with the outward normal of Ω (the paper; default).
+    Boundary,
+    /// All six faces of every RVE, each with its own σ'ξ (the authors' 2015 code): `D ≡ 0`.
+    All,
+}
+
+/// How the relative position ξ of an RVE is defined.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Xi {
+    /// Unweighted mean of `x_p − c` over the RVE's particles, 0 if empty (the pile; default).
+    ParticleMean,
+    /// RVE box centre minus `c` (the cavity).
+    BoxCentre,
+    /// Mass centroid of the RVE's particles minus `c`; the box centre if empty.
+    MassCentroid,
+}
+
+/// Which contacts count for an RVE.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ContactRule {
+    /// Both surface points strictly inside the RVE (the paper's code; default).
+    BothPointsInside,
+    /// The contact point in the half-open RVE box: every contact in Ω counts exactly once.
+    ContactPoint,
+}
+
+/// Switches; `Default` is the paper's choice.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Options {
+    /// Face set of the divergence term.
+    pub faces: Faces,
+    /// Definition of ξ.
+    pub xi: Xi,
+    /// Domain centre `c`: `false` the geometric box centre (paper), `true` the mass centroid.
+    pub mass_centroid_centre: bool,
+    /// Contact assignment rule.
+    pub contacts: ContactRule,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            faces: Faces::Boundary,
+            xi: Xi::ParticleMean,
+            mass_centroid_centre: false,
+            contacts: ContactRule::BothPointsInside,
+        }
+    }
+}
+
+/// Why a sample could not be computed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum HomogenizeError {
+    /// A contact names a particle id that is not in the particle list.
+    UnknownParticle {
+        /// Index of the contact.
+        contact: usize,
+        /// The unknown id.
+        id: u64,
+    },
+    /// `BothPointsInside` needs `point_p` and `point_q`.
+    MissingSurfacePoints {
+        /// Index of the contact.
+        contact: usize,
+    },
+    /// The domain box is empty, inverted or not finite, or has a zero RVE count.
+    BadDomain(String),
+    /// A non-finite value in the input.
+    NonFinite(String),
+}
+
+impl std::fmt::Display for HomogenizeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            HomogenizeError::UnknownParticle { contact, id } => {
+                write!(
+                    f,
+                    "contacts[{contact}] names particle id {id}, which is not in particles"
+                )
+            }
+            HomogenizeError::MissingSurfacePoints { contact } => write!(
+                f,
+                "contacts[{contact}] has no point_p/point_q: contacts = both-points-inside needs them"
+            ),
+            HomogenizeError::BadDomain(s) => write!(f, "bad domain: {s}"),
+            HomogenizeError::NonFinite(s) => write!(f, "non-finite input: {s}"),
+        }
+    }
+}
+
+impl std::error::Error for HomogenizeError {}
+
+/// Per-RVE quantities.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rve {
+    /// Unsymmetric `T = (1/v) Σ b⊗f` (Pa).
+    pub t: Tensor2,
+    /// `σ' = sym T` (Pa).
+    pub sigma_prime: Tensor2,
+    /// Density `ρ'` (kg/m³) by centroid membership.
+    pub rho: f64,
+    /// Relative position ξ (m).
+    pub xi: DVec3,
+    /// RVE volume (m³).
+    pub volume: f64,
+    /// Contacts counted.
+    pub contacts: usize,
+    /// Particles counted.
+    pub particles: usize,
+}
+
+/// The stresses of one domain at one sample.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stresses {
+    /// Domain volume `V = Σ v` (m³).
+    pub volume: f64,
+    /// Domain centre `c` (m).
+    pub centre: DVec3,
+    /// The RVEs, x fastest, then y, then z.
+    pub rves: Vec<Rve>,
+    /// Micro-stress `s` (Pa, symmetric).
+    pub s: Tensor2,
+    /// Couple stress `m[l][k][m]` (Pa·m).
+    pub m: Tensor3,
+    /// `|ξ|`-normalised couple stress (Pa), RVEs with ξ = 0 left out.
+    pub m_normalised: Tensor3,
+    /// Granular stress `σ^Ω = (1/V) Σ w b⊗f` (Pa).
+    pub sigma_omega: Tensor2,
+    /// σ with micro-spin inertia, when `a^ξ` was given (Pa; `[m][k]`, m the arm slot).
+    pub sigma: Option<Tensor2>,
+    /// σ without micro-spin inertia (Pa).
+    pub sigma_no_inertia: Tensor2,
+    /// σ without micro-spin inertia and body-force couple (Pa).
+    pub sigma_no_inertia_no_body_couple: Tensor2,
+    /// Couple-stress divergence term `D` (N·m).
+    pub divergence: Tensor2,
+}
+
+struct Grid {
+    min: DVec3,
+    h: DVec3,
+    n: [usize; 3],
+}
+
+impl Grid {
+    fn index(&self, i: [usize; 3]) -> usize {
+        i[0] + self.n[0] * (i[1] + self.n[1] * i[2])
+    }
+    fn cell_centre(&self, i: [usize; 3]) -> DVec3 {
+        self.min + self.h * DVec3::new(i[0] as f64 + 0.5, i[1] as f64 + 0.5, i[2] as f64 + 0.5)
+    }
+    /// The RVE that contains `x` strictly (points on RVE faces belong to none).
+    fn strict(&self, x: DVec3) -> Option<usize> {
+        let mut idx = [0; 3];
+        for a in 0..3 {
+            let t = (x[a] - self.min[a]) / self.h[a];
+            let i = t.floor();
+            if !(i >= 0.0 && (i as usize) < self.n[a]) {
+                return None;
+            }
+            let lo = self.min[a] + i * self.h[a];
+            let hi = self.min[a] + (i + 1.0) * self.h[a];
+            if !(x[a] > lo && x[a] < hi) {
+                return None;
+            }
+            idx[a] = i as usize;
+        }
+        Some(self.index(idx))
+    }
+    /// The RVE whose half-open box `[lo, hi)` contains `x`.
+    fn half_open(&self, x: DVec3) -> Option<usize> {
+        let mut idx = [0; 3];
+        for a in 0..3 {
+            let i = ((x[a] - self.min[a]) / self.h[a]).floor();
+            if !(i >= 0.0 && (i as usize) < self.n[a]) {
+                return None;
+            }
+            idx[a] = i as usize;
+        }
+        Some(self.index(idx))
+    }
+}
+
+fn outer(a: DVec3, b: DVec3) -> Tensor2 {
+    let (a, b) = (a.to_array(), b.to_array());
+    std::array::from_fn(|i| std::array::from_fn(|j| a[i] * b[j]))
+}
+
+fn add_scaled(acc: &mut Tensor2, t: &Tensor2, s: f64) {
+    for i in 0..3 {
+        for j in 0..3 {
+            acc[i][j] += t[i][j] * s;
+        }
+    }
+}
+
+/// Homogenizes one snapshot over one domain.
+///
+/// `gravity` (m/s²) enters the body-force couple; `a_xi` holds `a^ξ` per RVE (m/s², same order as
+/// [`Stresses::rves`]) or is empty when not available, in which case `sigma` is `None`.
+pub fn homogenize(
+    particles: &[Particle],
+    contacts: &[Contact],
+    domain: &DomainBox,
+    gravity: DVec3,
+    a_xi: &[DVec3],
+    options: &Options,
+) -> Result<Stresses, HomogenizeError> {
+    let size = domain.max - domain.min;
+    if !(domain.min.is_finite() && domain.max.is_finite()) || size.min_element() <= 0.0 {
+        return Err(HomogenizeError::BadDomain(format!(
+            "min = {:?}, max = {:?}: need finite corners with max > min on every axis",
+            domain.min.to_array(),
+            domain.max.to_array()
+        )));
+    }
+    if domain.rves.contains(&0) {
+        return Err(HomogenizeError::BadDomain(format!(
+            "rves = {:?}: every count must be at least 1",
+            domain.rves
+        )));
+    }
+    let n = domain.rves;
+    let grid = Grid {
+        min: domain.min,
+        h: size / DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64),
+        n,
+    };
+    let count = n[0] * n[1] * n[2];
+    if !a_xi.is_empty() && a_xi.len() != count {
+        return Err(HomogenizeError::BadDomain(format!(
+            "a_xi has {} entries for {count} RVEs",
+            a_xi.len()
+        )));
+    }
+    let v = grid.h.element_product();
+    let volume = v * count as f64;
+
+    let mut by_id = HashMap::with_capacity(particles.len());
+    for (i, p) in particles.iter().enumerate() {
+        if !(p.position.is_finite() && p.mass.is_finite()) {
+            return Err(HomogenizeError::NonFinite(format!("particle id {}", p.id)));
+        }
+        by_id.insert(p.id, i);
+    }
+
+    // Particles: mass, count, centroid sums per RVE (strict membership).
+    let mut mass = vec![0.0; count];
+    let mut npart = vec![0usize; count];
+    let mut sum_x = vec![DVec3::ZERO; count];
+    let mut sum_mx = vec![DVec3::ZERO; count];
+    for p in particles {
+        if let Some(r) = grid.strict(p.position) {
+            mass[r] += p.mass;
+            npart[r] += 1;
+            sum_x[r] += p.position;
+            sum_mx[r] += p.position * p.mass;
+        }
+    }
+    let geometric = 0.5 * (domain.min + domain.max);
+    let total_mass: f64 = mass.iter().sum();
+    let centre = if options.mass_centroid_centre && total_mass > 0.0 {
+        sum_mx.iter().copied().sum::<DVec3>() / total_mass
+    } else {
+        geometric
+    };
+
+    // Contacts: T per RVE and σ^Ω.
+    let mut t = vec![[[0.0; 3]; 3]; count];
+    let mut ncont = vec![0usize; count];
+    let mut omega = [[0.0; 3]; 3];
+    for (ci, c) in contacts.iter().enumerate() {
+        let ip = *by_id.get(&c.p).ok_or(HomogenizeError::UnknownParticle {
+            contact: ci,
+            id: c.p,
+        })?;
+        let iq = *by_id.get(&c.q).ok_or(HomogenizeError::UnknownParticle {
+            contact: ci,
+            id: c.q,
+        })?;
+        if !(c.force.is_finite() && c.point.is_finite()) {
+            return Err(HomogenizeError::NonFinite(format!("contacts[{ci}]")));
+        }
+        let bf = outer(particles[iq].position - particles[ip].position, c.force);
+        let (rve, weight) = match options.contacts {
+            ContactRule::BothPointsInside => {
+                let (Some(pp), Some(pq)) = (c.point_p, c.point_q) else {
+                    return Err(HomogenizeError::MissingSurfacePoints { contact: ci });
+                };
+                let (rp, rq) = (grid.strict(pp), grid.strict(pq));
+                let rve = if rp.is_some() && rp == rq { rp } else { None };
+                (
+                    rve,
+                    0.5 * (rp.is_some() as u8 as f64 + rq.is_some() as u8 as f64),
+                )
+            }
+            ContactRule::ContactPoint => {
+                let r = grid.half_open(c.point);
+                (r, if r.is_some() { 1.0 } else { 0.0 })
+            }
+        };
+        if let Some(r) = rve {
+            add_scaled(&mut t[r], &bf, 1.0 / v);
+            ncont[r] += 1;
+        }
+        if weight > 0.0 {
+            add_scaled(&mut omega, &bf, weight / volume);
+        }
+    }
+
+    let mut rves = Vec::with_capacity(count);
+    for iz in 0..n[2] {
+        for iy in 0..n[1] {
+            for ix in 0..n[0] {
+                let r = grid.index([ix, iy, iz]);
+                let box_centre = grid.cell_centre([ix, iy, iz]);
+                let xi = match options.xi {
+                    Xi::BoxCentre => box_centre - centre,
+                    Xi::ParticleMean if npart[r] > 0 => sum_x[r] / npart[r] as f64 - centre,
+                    Xi::ParticleMean => DVec3::ZERO,
+                    Xi::MassCentroid if mass[r] > 0.0 => sum_mx[r] / mass[r] - centre,
+                    Xi::MassCentroid => box_centre - centre,
+                };
+                let tr = t[r];
+                let sym =
+                    std::array::from_fn(|i| std::array::from_fn(|j| 0.5 * (tr[i][j] + tr[j][i])));
+                rves.push(Rve {
+                    t: tr,
+                    sigma_prime: sym,
+                    rho: mass[r] / v,
+                    xi,
+                    volume: v,
+                    contacts: ncont[r],
+                    particles: npart[r],
+                });
+            }
+        }
+    }
+
+    // s, m, m̂, gravity and inertia couples.
+    let mut s = [[0.0; 3]; 3];
+    let mut m = [[[0.0; 3]; 3]; 3];
+    let mut m_hat = [[[0.0; 3]; 3]; 3];
+    let mut body = [[0.0; 3]; 3]; // Σ ρ' v ξ_m g_k, stored [m][k]
+    let mut inertia = [[0.0; 3]; 3]; // Σ ρ' v ξ_m a^ξ_k
+    for (r, rve) in rves.iter().enumerate() {
+        add_scaled(&mut s, &rve.sigma_prime, rve.volume / volume);
+        let xi = rve.xi.to_array();
+        let len = rve.xi.length();
+        for l in 0..3 {
+            for k in 0..3 {
+                for a in 0..3 {
+                    m[l][k][a] += rve.sigma_prime[l][k] * xi[a] * rve.volume / volume;
+                    if len > 0.0 {
+                        m_hat[l][k][a] += rve.sigma_prime[l][k] * xi[a] / len * rve.volume / volume;
+                    }
+                }
+            }
+        }
+        add_scaled(&mut body, &outer(rve.xi, gravity), rve.rho * rve.volume);
+        if let Some(a) = a_xi.get(r) {
+            add_scaled(&mut inertia, &outer(rve.xi, *a), rve.rho * rve.volume);
+        }
+    }
+
+    // Couple-stress divergence D_mk = Σ_f σ'_lk n_l a_f ξ_m.
+    let mut divergence = [[0.0; 3]; 3];
+    let face_area = [
+        grid.h.y * grid.h.z,
+        grid.h.x * grid.h.z,
+        grid.h.x * grid.h.y,
+    ];
+    for iz in 0..n[2] {
+        for iy in 0..n[1] {
+            for ix in 0..n[0] {
+                let idx = [ix, iy, iz];
+                let rve = &rves[grid.index(idx)];
+                for (axis, area) in face_area.iter().enumerate() {
+                    for sign in [-1.0f64, 1.0] {
+                        let on_boundary = if sign < 0.0 {
+                            idx[axis] == 0
+                        } else {
+                            idx[axis] == n[axis] - 1
+                        };
+                        if options.faces == Faces::Boundary && !on_boundary {
+                            continue;
+                        }
+                        // σ'_lk n_l with n = sign·e_axis, times a ξ_m.
+                        for mm in 0..3 {
+                            for k in 0..3 {
+                                divergence[mm][k] +=
+                                    rve.sigma_prime[axis][k] * sign * area * rve.xi[mm];
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    let mut no_both = [[0.0; 3]; 3];
+    let mut no_inertia = [[0.0; 3]; 3];
+    for mm in 0..3 {
+        for k in 0..3 {
+            no_both[mm][k] = s[mm][k] - divergence[mm][k] / volume;
+            no_inertia[mm][k] = no_both[mm][k] - body[mm][k] / volume;
+        }
+    }
+    let sigma = (!a_xi.is_empty()).then(|| {
+        std::array::from_fn(|mm| {
+            std::array::from_fn(|k| no_inertia[mm][k] + inertia[mm][k] / volume)
+        })
+    });
+    Ok(Stresses {
+        volume,
+        centre,
+        rves,
+        s,
+        m,
+        m_normalised: m_hat,
+        sigma_omega: omega,
+        sigma,
+        sigma_no_inertia: no_inertia,
+        sigma_no_inertia_no_body_couple: no_both,
+        divergence,
+    })
+}
