@@ -1,8 +1,4 @@
 //! One averaging domain split into RVEs: σ', ρ', ξ per RVE and s, m, σ^Ω, σ of the domain.
-#![allow(
-    clippy::needless_range_loop,
-    reason = "index loops mirror the tensor formulas they implement"
-)]
 
 use std::collections::HashMap;
 
@@ -45,6 +41,50 @@ pub struct Contact {
     pub force: DVec3,
 }
 
+/// A contact of particle `p` with a wall or a kinematic body (the pile).
+///
+/// Its arm is `x_c − x_p`, from the particle centre to the contact point (Weinhart et al. 2012;
+/// MercuryCG `I_TO_CONTACT`): the external body has no centre inside the domain, and splitting an
+/// internal contact at its contact point gives each particle exactly this term.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoundaryContact {
+    /// Id of the particle.
+    pub p: u64,
+    /// Contact point (m).
+    pub point: DVec3,
+    /// Surface point on the particle (m), used by [`ContactRule::BothPointsInside`] together
+    /// with `point`.
+    pub point_p: Option<DVec3>,
+    /// Force on the particle from the wall or body (N).
+    pub force: DVec3,
+}
+
+/// One snapshot of DEM data.
+#[derive(Clone, Copy, Debug)]
+pub struct SampleInput<'a> {
+    /// Particles (grains, and the pile if the code stores it as a particle).
+    pub particles: &'a [Particle],
+    /// Particle–particle contacts.
+    pub contacts: &'a [Contact],
+    /// Contacts with walls and kinematic bodies (used only with [`Options::boundary_contacts`]).
+    pub boundary_contacts: &'a [BoundaryContact],
+    /// Gravity vector (m/s²), e.g. `(0, 0, −9.81)`.
+    pub gravity: DVec3,
+}
+
+/// The micro-spin inertia term `Σ ρ' a^ξ_k ξ_m v` of σ.
+#[derive(Clone, Copy, Debug)]
+pub enum Inertia<'a> {
+    /// Not available for this sample (first or last sample of a central difference): `sigma`
+    /// is `None`.
+    Unavailable,
+    /// `a^ξ` per RVE (m/s², same order as [`Stresses::rves`]), e.g. by central difference.
+    PerRve(&'a [DVec3]),
+    /// From the particles' own accelerations: `Σ_p m_p (a_p − ā)_k (x_p − c)_m` over the
+    /// particles inside Ω (no time differencing; includes each RVE's internal inertia).
+    ParticleAcceleration,
+}
+
 /// An axis-aligned averaging domain split into `rves[0] × rves[1] × rves[2]` equal RVE boxes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DomainBox {
@@ -63,6 +103,11 @@ pub enum Faces {
     Boundary,
     /// All six faces of every RVE, each with its own σ'ξ (the authors' 2015 code): `D ≡ 0`.
     All,
+    /// Continuum-consistent: `D = ∮ m n` over the domain's faces with face values
+    /// `(m_α + m_β)/2` from the face-neighbouring domains β (one-sided `m_α` where there is
+    /// none). [`homogenize`] alone sets `D = 0`; the [`Sampler`](crate::Sampler) fills it in from
+    /// the other domains of the same sample.
+    Neighbours,
 }
 
 /// How the relative position ξ of an RVE is defined.
@@ -96,6 +141,8 @@ pub struct Options {
     pub mass_centroid_centre: bool,
     /// Contact assignment rule.
     pub contacts: ContactRule,
+    /// Include contacts with walls and kinematic bodies in σ' and σ^Ω (not in the paper).
+    pub boundary_contacts: bool,
 }
 
 impl Default for Options {
@@ -105,6 +152,7 @@ impl Default for Options {
             xi: Xi::ParticleMean,
             mass_centroid_centre: false,
             contacts: ContactRule::BothPointsInside,
+            boundary_contacts: false,
         }
     }
 }
@@ -195,6 +243,19 @@ pub struct Stresses {
     pub sigma_no_inertia_no_body_couple: Tensor2,
     /// Couple-stress divergence term `D` (N·m).
     pub divergence: Tensor2,
+    /// Linear-momentum residual `Σ_Γ σ'_lk n_l a + Σ ρ' v (g − a^ξ)_k` (N), Γ faces; with
+    /// [`Inertia::Unavailable`] the acceleration part is left out.
+    pub momentum_residual: DVec3,
+    /// Body-force couple `Σ ρ' v ξ_m g_k` (N·m, `[m][k]`).
+    pub body_couple: Tensor2,
+    /// Micro-spin inertia `Σ ρ' v ξ_m a^ξ_k` (N·m, `[m][k]`), when available.
+    pub inertia: Option<Tensor2>,
+    /// `Σ_Γ σ'_lk n_l a` (N).
+    pub traction: DVec3,
+    /// `g Σ ρ' v` (N).
+    pub weight: DVec3,
+    /// `Σ ρ' v a^ξ` (N), when available.
+    pub inertia_force: Option<DVec3>,
 }
 
 struct Grid {
@@ -256,17 +317,19 @@ fn add_scaled(acc: &mut Tensor2, t: &Tensor2, s: f64) {
 }
 
 /// Homogenizes one snapshot over one domain.
-///
-/// `gravity` (m/s²) enters the body-force couple; `a_xi` holds `a^ξ` per RVE (m/s², same order as
-/// [`Stresses::rves`]) or is empty when not available, in which case `sigma` is `None`.
 pub fn homogenize(
-    particles: &[Particle],
-    contacts: &[Contact],
+    input: &SampleInput,
     domain: &DomainBox,
-    gravity: DVec3,
-    a_xi: &[DVec3],
+    inertia: Inertia,
     options: &Options,
 ) -> Result<Stresses, HomogenizeError> {
+    let (particles, contacts, gravity) = (input.particles, input.contacts, input.gravity);
+    if !gravity.is_finite() {
+        return Err(HomogenizeError::NonFinite(format!(
+            "gravity = {:?}",
+            gravity.to_array()
+        )));
+    }
     let size = domain.max - domain.min;
     if !(domain.min.is_finite() && domain.max.is_finite()) || size.min_element() <= 0.0 {
         return Err(HomogenizeError::BadDomain(format!(
@@ -288,10 +351,12 @@ pub fn homogenize(
         n,
     };
     let count = n[0] * n[1] * n[2];
-    if !a_xi.is_empty() && a_xi.len() != count {
+    if let Inertia::PerRve(a) = inertia
+        && a.len() != count
+    {
         return Err(HomogenizeError::BadDomain(format!(
             "a_xi has {} entries for {count} RVEs",
-            a_xi.len()
+            a.len()
         )));
     }
     let v = grid.h.element_product();
@@ -369,6 +434,45 @@ pub fn homogenize(
         }
     }
 
+    if options.boundary_contacts {
+        for (ci, c) in input.boundary_contacts.iter().enumerate() {
+            let ip = *by_id.get(&c.p).ok_or(HomogenizeError::UnknownParticle {
+                contact: ci,
+                id: c.p,
+            })?;
+            if !(c.force.is_finite() && c.point.is_finite()) {
+                return Err(HomogenizeError::NonFinite(format!(
+                    "boundary_contacts[{ci}]"
+                )));
+            }
+            let bf = outer(c.point - particles[ip].position, c.force);
+            let (rve, weight) = match options.contacts {
+                ContactRule::BothPointsInside => {
+                    let Some(pp) = c.point_p else {
+                        return Err(HomogenizeError::MissingSurfacePoints { contact: ci });
+                    };
+                    let (rp, rq) = (grid.strict(pp), grid.strict(c.point));
+                    let rve = if rp.is_some() && rp == rq { rp } else { None };
+                    (
+                        rve,
+                        0.5 * (rp.is_some() as u8 as f64 + rq.is_some() as u8 as f64),
+                    )
+                }
+                ContactRule::ContactPoint => {
+                    let r = grid.half_open(c.point);
+                    (r, if r.is_some() { 1.0 } else { 0.0 })
+                }
+            };
+            if let Some(r) = rve {
+                add_scaled(&mut t[r], &bf, 1.0 / v);
+                ncont[r] += 1;
+            }
+            if weight > 0.0 {
+                add_scaled(&mut omega, &bf, weight / volume);
+            }
+        }
+    }
+
     let mut rves = Vec::with_capacity(count);
     for iz in 0..n[2] {
         for iy in 0..n[1] {
@@ -403,7 +507,8 @@ pub fn homogenize(
     let mut m = [[[0.0; 3]; 3]; 3];
     let mut m_hat = [[[0.0; 3]; 3]; 3];
     let mut body = [[0.0; 3]; 3]; // Σ ρ' v ξ_m g_k, stored [m][k]
-    let mut inertia = [[0.0; 3]; 3]; // Σ ρ' v ξ_m a^ξ_k
+    let mut inertia_sum = [[0.0; 3]; 3]; // Σ ρ' v ξ_m a^ξ_k
+    let mut residual_acc = DVec3::ZERO; // Σ ρ' v a^ξ
     for (r, rve) in rves.iter().enumerate() {
         add_scaled(&mut s, &rve.sigma_prime, rve.volume / volume);
         let xi = rve.xi.to_array();
@@ -419,8 +524,9 @@ pub fn homogenize(
             }
         }
         add_scaled(&mut body, &outer(rve.xi, gravity), rve.rho * rve.volume);
-        if let Some(a) = a_xi.get(r) {
-            add_scaled(&mut inertia, &outer(rve.xi, *a), rve.rho * rve.volume);
+        if let Inertia::PerRve(a) = inertia {
+            add_scaled(&mut inertia_sum, &outer(rve.xi, a[r]), rve.rho * rve.volume);
+            residual_acc += a[r] * (rve.rho * rve.volume);
         }
     }
 
@@ -443,7 +549,9 @@ pub fn homogenize(
                         } else {
                             idx[axis] == n[axis] - 1
                         };
-                        if options.faces == Faces::Boundary && !on_boundary {
+                        if options.faces == Faces::Neighbours
+                            || (options.faces == Faces::Boundary && !on_boundary)
+                        {
                             continue;
                         }
                         // σ'_lk n_l with n = sign·e_axis, times a ξ_m.
@@ -459,20 +567,58 @@ pub fn homogenize(
         }
     }
 
-    let mut no_both = [[0.0; 3]; 3];
-    let mut no_inertia = [[0.0; 3]; 3];
-    for mm in 0..3 {
-        for k in 0..3 {
-            no_both[mm][k] = s[mm][k] - divergence[mm][k] / volume;
-            no_inertia[mm][k] = no_both[mm][k] - body[mm][k] / volume;
+    let mut inertia_tensor = None;
+    let mut inertia_force = None;
+    match inertia {
+        Inertia::Unavailable => {}
+        Inertia::PerRve(_) => {
+            inertia_tensor = Some(inertia_sum);
+            inertia_force = Some(residual_acc);
+        }
+        Inertia::ParticleAcceleration => {
+            let mut m_in = 0.0;
+            let mut ma = DVec3::ZERO;
+            for p in particles {
+                if grid.strict(p.position).is_some() {
+                    m_in += p.mass;
+                    ma += p.acceleration * p.mass;
+                }
+            }
+            let mean_a = if m_in > 0.0 { ma / m_in } else { DVec3::ZERO };
+            for p in particles {
+                if grid.strict(p.position).is_some() {
+                    let arm = p.position - centre;
+                    add_scaled(
+                        &mut inertia_sum,
+                        &outer(arm, p.acceleration - mean_a),
+                        p.mass,
+                    );
+                }
+            }
+            inertia_tensor = Some(inertia_sum);
+            inertia_force = Some(ma);
         }
     }
-    let sigma = (!a_xi.is_empty()).then(|| {
-        std::array::from_fn(|mm| {
-            std::array::from_fn(|k| no_inertia[mm][k] + inertia[mm][k] / volume)
-        })
-    });
-    Ok(Stresses {
+    // Σ_Γ σ'_lk n_l a: the traction part of the linear-momentum residual.
+    let mut traction = DVec3::ZERO;
+    for iz in 0..n[2] {
+        for iy in 0..n[1] {
+            for ix in 0..n[0] {
+                let idx = [ix, iy, iz];
+                let rve = &rves[grid.index(idx)];
+                for (axis, area) in face_area.iter().enumerate() {
+                    if idx[axis] == 0 {
+                        traction -= DVec3::from_array(rve.sigma_prime[axis]) * *area;
+                    }
+                    if idx[axis] == n[axis] - 1 {
+                        traction += DVec3::from_array(rve.sigma_prime[axis]) * *area;
+                    }
+                }
+            }
+        }
+    }
+    let weight = gravity * total_rho_v(&rves);
+    let mut out = Stresses {
         volume,
         centre,
         rves,
@@ -480,9 +626,63 @@ pub fn homogenize(
         m,
         m_normalised: m_hat,
         sigma_omega: omega,
-        sigma,
-        sigma_no_inertia: no_inertia,
-        sigma_no_inertia_no_body_couple: no_both,
+        sigma: None,
+        sigma_no_inertia: [[0.0; 3]; 3],
+        sigma_no_inertia_no_body_couple: [[0.0; 3]; 3],
         divergence,
-    })
+        body_couple: body,
+        inertia: inertia_tensor,
+        momentum_residual: DVec3::ZERO,
+        traction,
+        weight,
+        inertia_force,
+    };
+    out.derive();
+    Ok(out)
+}
+
+impl Stresses {
+    /// Recomputes the three σ variants and the residual from `s`, `D`, the body couple and the
+    /// inertia term (eq. 10 solved for σ).
+    fn derive(&mut self) {
+        let v = self.volume;
+        for mm in 0..3 {
+            for k in 0..3 {
+                let no_both = self.s[mm][k] - self.divergence[mm][k] / v;
+                self.sigma_no_inertia_no_body_couple[mm][k] = no_both;
+                self.sigma_no_inertia[mm][k] = no_both - self.body_couple[mm][k] / v;
+            }
+        }
+        self.sigma = self.inertia.map(|i| {
+            std::array::from_fn(|mm| {
+                std::array::from_fn(|k| self.sigma_no_inertia[mm][k] + i[mm][k] / v)
+            })
+        });
+        self.momentum_residual =
+            self.traction + self.weight - self.inertia_force.unwrap_or(DVec3::ZERO);
+    }
+
+    /// Supplies `a^ξ` per RVE (m/s², the order of [`Stresses::rves`]) after the fact, e.g. from
+    /// a central difference over neighbouring samples; fills [`Stresses::sigma`].
+    pub fn set_micro_acceleration(&mut self, a_xi: &[DVec3]) {
+        let mut tensor = [[0.0; 3]; 3];
+        let mut force = DVec3::ZERO;
+        for (rve, a) in self.rves.iter().zip(a_xi) {
+            add_scaled(&mut tensor, &outer(rve.xi, *a), rve.rho * rve.volume);
+            force += *a * (rve.rho * rve.volume);
+        }
+        self.inertia = Some(tensor);
+        self.inertia_force = Some(force);
+        self.derive();
+    }
+
+    /// Replaces the couple-stress divergence term `D` (N·m), e.g. by the neighbour scheme.
+    pub fn set_divergence(&mut self, d: Tensor2) {
+        self.divergence = d;
+        self.derive();
+    }
+}
+
+fn total_rho_v(rves: &[Rve]) -> f64 {
+    rves.iter().map(|r| r.rho * r.volume).sum()
 }

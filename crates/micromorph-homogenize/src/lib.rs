@@ -12,7 +12,9 @@
 //!
 //! ```
 //! use glam::DVec3;
-//! use micromorph_homogenize::{Contact, ContactRule, DomainBox, Options, Particle, homogenize};
+//! use micromorph_homogenize::{
+//!     Contact, ContactRule, DomainBox, Inertia, Options, Particle, SampleInput, homogenize,
+//! };
 //!
 //! // Two particles 2 mm apart along x pressed together by 1 N, in a 4 mm cube with one RVE.
 //! let p = |id, x| Particle { id, position: DVec3::new(x, 0.0, 0.0), mass: 1e-5,
@@ -22,15 +24,27 @@
 //!                           force: DVec3::new(-1.0, 0.0, 0.0) }];
 //! let domain = DomainBox { min: DVec3::splat(-2e-3), max: DVec3::splat(2e-3), rves: [1, 1, 1] };
 //! let opts = Options { contacts: ContactRule::ContactPoint, ..Options::default() };
-//! let r = homogenize(&particles, &contacts, &domain, DVec3::ZERO, &[], &opts).unwrap();
+//! let input = SampleInput { particles: &particles, contacts: &contacts,
+//!                           boundary_contacts: &[], gravity: DVec3::ZERO };
+//! let r = homogenize(&input, &domain, Inertia::Unavailable, &opts).unwrap();
 //! // σ'_xx = b_x f_x / v = (2e-3 · −1) / (4e-3)³ (compression negative).
 //! assert!((r.s[0][0] - (-2e-3 / 64e-9)).abs() < 1e-6);
 //! ```
 #![forbid(unsafe_code)]
+#![allow(
+    clippy::needless_range_loop,
+    reason = "index loops mirror the tensor formulas they implement"
+)]
 
 mod domain;
+mod sampler;
+pub mod scalars;
 
 pub use domain::{
-    Contact, ContactRule, DomainBox, Faces, HomogenizeError, Options, Particle, Rve, Stresses,
-    Tensor2, Tensor3, Xi, homogenize,
+    BoundaryContact, Contact, ContactRule, DomainBox, Faces, HomogenizeError, Inertia, Options,
+    Particle, Rve, SampleInput, Stresses, Tensor2, Tensor3, Xi, homogenize,
+};
+pub use sampler::{
+    DomainSample, DomainSpec, MicroAcceleration, SECOND_ORDER, Sample, Sampler, THIRD_ORDER,
+    csv_header, csv_row,
 };
