@@ -2,6 +2,43 @@
 
 use std::collections::HashMap;
 
+/// Particle index by id: a direct table when ids are dense (the usual 0..N), a hash map otherwise.
+enum IdIndex {
+    Dense(Vec<u32>),
+    Sparse(HashMap<u64, usize>),
+}
+
+impl IdIndex {
+    fn new(particles: &[Particle]) -> Self {
+        let max = particles.iter().map(|p| p.id).max().unwrap_or(0);
+        if max < 4 * particles.len() as u64 + 16 && particles.len() < u32::MAX as usize {
+            let mut table = vec![u32::MAX; max as usize + 1];
+            for (i, p) in particles.iter().enumerate() {
+                table[p.id as usize] = i as u32;
+            }
+            IdIndex::Dense(table)
+        } else {
+            IdIndex::Sparse(
+                particles
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| (p.id, i))
+                    .collect(),
+            )
+        }
+    }
+    fn get(&self, id: u64) -> Option<usize> {
+        match self {
+            IdIndex::Dense(t) => t
+                .get(id as usize)
+                .copied()
+                .filter(|&i| i != u32::MAX)
+                .map(|i| i as usize),
+            IdIndex::Sparse(m) => m.get(&id).copied(),
+        }
+    }
+}
+
 use glam::DVec3;
 
 /// A second-order tensor, row-major: `t[i][j]`.
@@ -261,6 +298,7 @@ pub struct Stresses {
 struct Grid {
     min: DVec3,
     h: DVec3,
+    inv_h: DVec3,
     n: [usize; 3],
 }
 
@@ -275,31 +313,32 @@ impl Grid {
     fn strict(&self, x: DVec3) -> Option<usize> {
         let mut idx = [0; 3];
         for a in 0..3 {
-            let t = (x[a] - self.min[a]) / self.h[a];
-            let i = t.floor();
-            if !(i >= 0.0 && (i as usize) < self.n[a]) {
-                return None;
-            }
-            let lo = self.min[a] + i * self.h[a];
-            let hi = self.min[a] + (i + 1.0) * self.h[a];
+            let i = self.cell(x[a], a)?;
+            // Points on an RVE face belong to no RVE (the face is computed as the code does).
+            let lo = self.min[a] + i as f64 * self.h[a];
+            let hi = self.min[a] + (i + 1) as f64 * self.h[a];
             if !(x[a] > lo && x[a] < hi) {
                 return None;
             }
-            idx[a] = i as usize;
+            idx[a] = i;
         }
         Some(self.index(idx))
     }
+    /// Cell index along axis `a` of coordinate `x`, `None` outside `[min, max)` or for NaN.
+    /// Truncation equals floor for the non-negative values that pass the check, and avoids
+    /// libm's `floor` call on baseline x86-64.
+    #[inline(always)]
+    fn cell(&self, x: f64, a: usize) -> Option<usize> {
+        let t = (x - self.min[a]) * self.inv_h[a];
+        if t >= 0.0 && t < self.n[a] as f64 {
+            Some((t as usize).min(self.n[a] - 1))
+        } else {
+            None
+        }
+    }
     /// The RVE whose half-open box `[lo, hi)` contains `x`.
     fn half_open(&self, x: DVec3) -> Option<usize> {
-        let mut idx = [0; 3];
-        for a in 0..3 {
-            let i = ((x[a] - self.min[a]) / self.h[a]).floor();
-            if !(i >= 0.0 && (i as usize) < self.n[a]) {
-                return None;
-            }
-            idx[a] = i as usize;
-        }
-        Some(self.index(idx))
+        Some(self.index([self.cell(x.x, 0)?, self.cell(x.y, 1)?, self.cell(x.z, 2)?]))
     }
 }
 
@@ -345,9 +384,11 @@ pub fn homogenize(
         )));
     }
     let n = domain.rves;
+    let h = size / DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64);
     let grid = Grid {
         min: domain.min,
-        h: size / DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64),
+        h,
+        inv_h: DVec3::ONE / h,
         n,
     };
     let count = n[0] * n[1] * n[2];
@@ -361,22 +402,23 @@ pub fn homogenize(
     }
     let v = grid.h.element_product();
     let volume = v * count as f64;
+    let (inv_v, inv_volume) = (1.0 / v, 1.0 / volume);
 
-    let mut by_id = HashMap::with_capacity(particles.len());
-    for (i, p) in particles.iter().enumerate() {
-        if !(p.position.is_finite() && p.mass.is_finite()) {
+    for p in particles {
+        if !(p.position.is_finite() && p.mass.is_finite() && p.acceleration.is_finite()) {
             return Err(HomogenizeError::NonFinite(format!("particle id {}", p.id)));
         }
-        by_id.insert(p.id, i);
     }
+    let by_id = IdIndex::new(particles);
 
-    // Particles: mass, count, centroid sums per RVE (strict membership).
+    // Particles: mass, count, centroid sums per RVE (strict membership), RVE of each particle.
+    let member: Vec<Option<usize>> = particles.iter().map(|p| grid.strict(p.position)).collect();
     let mut mass = vec![0.0; count];
     let mut npart = vec![0usize; count];
     let mut sum_x = vec![DVec3::ZERO; count];
     let mut sum_mx = vec![DVec3::ZERO; count];
-    for p in particles {
-        if let Some(r) = grid.strict(p.position) {
+    for (p, r) in particles.iter().zip(&member) {
+        if let Some(r) = *r {
             mass[r] += p.mass;
             npart[r] += 1;
             sum_x[r] += p.position;
@@ -396,11 +438,11 @@ pub fn homogenize(
     let mut ncont = vec![0usize; count];
     let mut omega = [[0.0; 3]; 3];
     for (ci, c) in contacts.iter().enumerate() {
-        let ip = *by_id.get(&c.p).ok_or(HomogenizeError::UnknownParticle {
+        let ip = by_id.get(c.p).ok_or(HomogenizeError::UnknownParticle {
             contact: ci,
             id: c.p,
         })?;
-        let iq = *by_id.get(&c.q).ok_or(HomogenizeError::UnknownParticle {
+        let iq = by_id.get(c.q).ok_or(HomogenizeError::UnknownParticle {
             contact: ci,
             id: c.q,
         })?;
@@ -426,17 +468,17 @@ pub fn homogenize(
             }
         };
         if let Some(r) = rve {
-            add_scaled(&mut t[r], &bf, 1.0 / v);
+            add_scaled(&mut t[r], &bf, inv_v);
             ncont[r] += 1;
         }
         if weight > 0.0 {
-            add_scaled(&mut omega, &bf, weight / volume);
+            add_scaled(&mut omega, &bf, weight * inv_volume);
         }
     }
 
     if options.boundary_contacts {
         for (ci, c) in input.boundary_contacts.iter().enumerate() {
-            let ip = *by_id.get(&c.p).ok_or(HomogenizeError::UnknownParticle {
+            let ip = by_id.get(c.p).ok_or(HomogenizeError::UnknownParticle {
                 contact: ci,
                 id: c.p,
             })?;
@@ -464,11 +506,11 @@ pub fn homogenize(
                 }
             };
             if let Some(r) = rve {
-                add_scaled(&mut t[r], &bf, 1.0 / v);
+                add_scaled(&mut t[r], &bf, inv_v);
                 ncont[r] += 1;
             }
             if weight > 0.0 {
-                add_scaled(&mut omega, &bf, weight / volume);
+                add_scaled(&mut omega, &bf, weight * inv_volume);
             }
         }
     }
@@ -578,15 +620,15 @@ pub fn homogenize(
         Inertia::ParticleAcceleration => {
             let mut m_in = 0.0;
             let mut ma = DVec3::ZERO;
-            for p in particles {
-                if grid.strict(p.position).is_some() {
+            for (p, r) in particles.iter().zip(&member) {
+                if r.is_some() {
                     m_in += p.mass;
                     ma += p.acceleration * p.mass;
                 }
             }
             let mean_a = if m_in > 0.0 { ma / m_in } else { DVec3::ZERO };
-            for p in particles {
-                if grid.strict(p.position).is_some() {
+            for (p, r) in particles.iter().zip(&member) {
+                if r.is_some() {
                     let arm = p.position - centre;
                     add_scaled(
                         &mut inertia_sum,

@@ -3,12 +3,15 @@
 //! Subcommands:
 //! * `contact --cases IN.json --out OUT.json` — batch ellipsoid contact geometry
 //!   (see [`contact_cmd`] for the file formats).
+//! * `homogenize --snapshot SNAP.json --domain DOMAIN.toml --out OUT.json [--csv stress.csv]` —
+//!   micromorphic stresses of DEM snapshots (see [`homogenize_cmd`]).
 
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
 mod contact_cmd;
+mod homogenize_cmd;
 
 /// micromorph: ellipsoid DEM and micromorphic homogenization.
 #[derive(Parser)]
@@ -29,6 +32,21 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Micromorphic stresses (s, m, σ, σ^Ω) of DEM snapshots over averaging domains.
+    Homogenize {
+        /// One snapshot or a list of snapshots in time order (JSON).
+        #[arg(long)]
+        snapshot: PathBuf,
+        /// Averaging domains: [[domain]] tables (TOML).
+        #[arg(long)]
+        domain: PathBuf,
+        /// Output JSON: {"samples": [...]}, one per snapshot.
+        #[arg(long)]
+        out: PathBuf,
+        /// Also write the series as stress.csv columns.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+    },
 }
 
 fn main() -> anyhow::Result<()> {
@@ -43,6 +61,16 @@ fn main() -> anyhow::Result<()> {
                 summary.errors,
                 out.display()
             );
+            Ok(())
+        }
+        Command::Homogenize {
+            snapshot,
+            domain,
+            out,
+            csv,
+        } => {
+            let n = homogenize_cmd::run(&snapshot, &domain, &out, csv.as_deref())?;
+            eprintln!("{n} samples -> {}", out.display());
             Ok(())
         }
     }
