@@ -1,6 +1,6 @@
 //! `micromorph homogenize` end to end on a lattice with a closed-form answer.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use serde_json::{Value, json};
@@ -43,7 +43,7 @@ fn snapshot(time: f64) -> Value {
     json!({"time": time, "gravity": [0.0, 0.0, -9.81], "particles": particles, "contacts": contacts})
 }
 
-fn run(d: &PathBuf, snaps: &Value, domain: &str) -> (std::process::Output, Value) {
+fn run(d: &Path, snaps: &Value, domain: &str) -> (std::process::Output, Value) {
     std::fs::write(d.join("snap.json"), snaps.to_string()).unwrap();
     std::fs::write(d.join("domain.toml"), domain).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_micromorph"))
