@@ -1,10 +1,14 @@
 //! Micromorphic continuum stresses from DEM particle and contact records.
 //!
-//! Work in progress (issue 5): this first part computes, for one snapshot and one axis-aligned
-//! averaging domain split into an `nx × ny × nz` grid of RVEs, the RVE micro-element stresses
-//! `σ'`, densities `ρ'` and relative positions `ξ`, and from them the micro-stress `s`, the couple
-//! stress `m`, the granular stress `σ^Ω` and the unsymmetric Cauchy stress `σ` in its three
-//! variants (paper eqs. 1, 5, 6, 10–13; conventions of `research/homogenization.md`).
+//! For one snapshot and an axis-aligned averaging domain split into an `nx × ny × nz` grid of RVEs,
+//! [`homogenize`] computes the RVE micro-element stresses `σ'`, densities `ρ'` and relative
+//! positions `ξ`, and from them the micro-stress `s`, the couple stress `m` (and `m̂`, normalised
+//! by |ξ|), the granular stress `σ^Ω`, the unsymmetric Cauchy stress `σ` in its three variants and
+//! the linear-momentum residual (paper eqs. 1–13). [`Sampler`] runs a time series: tracked
+//! domains, `a^ξ` by central difference, the neighbour face scheme and `stress.csv` rows.
+//! [`scalars`] has the mean, octahedral and couple measures of Figs. 5–6. The records are plain
+//! structs, so data from any DEM code can be used; `docs/homogenization.md` maps every formula
+//! and switch to the paper.
 //!
 //! Conventions: tension positive; tensors stored branch-first, `T_ij = b_i f_j`, with `f` the
 //! force on particle `p` from `q` and `b = x_q − x_p`; `σ_mk` with `m` the arm (normal) slot;

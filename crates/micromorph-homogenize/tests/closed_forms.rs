@@ -901,3 +901,61 @@ fn bad_inputs_give_errors_or_documented_results() {
             .all(|x| x.is_finite())
     );
 }
+
+#[test]
+fn tracked_domain_follows_its_grains_with_the_initial_padding() {
+    // Grains inside [0, 1]³ at the first sample (centres spanning [0.2, 0.7]) plus one outside;
+    // later they all move by +0.5 in x and spread ×2 in z: the box is their bounding box padded
+    // by the first sample's padding (0.2 below, 0.3 above on each axis).
+    let pts = [
+        DVec3::new(0.2, 0.2, 0.2),
+        DVec3::new(0.7, 0.7, 0.7),
+        DVec3::new(0.45, 0.3, 0.6),
+    ];
+    let outside = DVec3::new(2.0, 2.0, 2.0);
+    let spec = DomainSpec {
+        name: "cavity".into(),
+        min: DVec3::ZERO,
+        max: DVec3::ONE,
+        rves: [2, 2, 2],
+        options: box_centre(),
+        a_xi: MicroAcceleration::ParticleAcceleration,
+        tracked: true,
+    };
+    let mut sampler = Sampler::new(vec![spec]).unwrap();
+    let make = |f: &dyn Fn(DVec3) -> DVec3| -> Vec<Particle> {
+        let mut v: Vec<Particle> = pts
+            .iter()
+            .enumerate()
+            .map(|(i, x)| particle(i as u64, f(*x), 1.0))
+            .collect();
+        v.push(particle(99, f(outside), 1.0));
+        v
+    };
+    let first = make(&|x| x);
+    let mut out = sampler.push(0.0, &input(&first, &[], DVec3::ZERO)).unwrap();
+    let later = make(&|x| DVec3::new(x.x + 0.5, x.y, 2.0 * x.z));
+    out.extend(sampler.push(0.1, &input(&later, &[], DVec3::ZERO)).unwrap());
+    out.extend(sampler.finish());
+    assert_eq!(out[0].domains[0].domain.min, DVec3::ZERO);
+    assert_eq!(out[0].domains[0].domain.max, DVec3::ONE);
+    let d = out[1].domains[0].domain;
+    let want_min = DVec3::new(0.7, 0.2, 0.4) - DVec3::splat(0.2);
+    let want_max = DVec3::new(1.2, 0.7, 1.4) + DVec3::splat(0.3);
+    assert!(
+        (d.min - want_min).length() < 1e-12 && (d.max - want_max).length() < 1e-12,
+        "{d:?}"
+    );
+    let counts: Vec<usize> = out[1].domains[0]
+        .stresses
+        .rves
+        .iter()
+        .map(|r| r.particles)
+        .collect();
+    assert_eq!(
+        out[1].domains[0].particles,
+        3,
+        "{counts:?} {:?}",
+        later.iter().map(|p| p.position).collect::<Vec<_>>()
+    );
+}
