@@ -1,0 +1,229 @@
+//! Rigid-body state and the leapfrog step with background damping.
+
+use glam::{DMat3, DQuat, DVec3};
+
+use crate::rotation::free_rotor;
+
+/// Per-body switches for what a scene does not need.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BodyFlags {
+    /// Integrate the rotation (false: the orientation is frozen, torques are ignored).
+    pub rotation: bool,
+    /// Apply gravity.
+    pub gravity: bool,
+}
+
+impl Default for BodyFlags {
+    fn default() -> Self {
+        BodyFlags {
+            rotation: true,
+            gravity: true,
+        }
+    }
+}
+
+/// The factors `((2 − αΔt)/(2 + αΔt), 2/(2 + αΔt))` of the implicit background damping
+/// `v⁺ = v⁻ f₁ + (F/m) Δt f₂`: the viscous term `−αv` evaluated at the mean of the old and new
+/// velocity. `α = 0` leaves the undamped scheme; `α = 2/Δt` gives `f₁ = 0`, the paper's
+/// quasi-static relaxation (`v⁺ = F Δt/(2m)`, no velocity memory).
+#[inline]
+pub fn damping_factors(alpha: f64, dt: f64) -> (f64, f64) {
+    let mut adt = alpha * dt;
+    // `2.0 / dt * dt` may round to 2 ± 1 ulp: snap it, so α = 2/Δt removes memory exactly.
+    if (adt - 2.0).abs() <= 4.0 * f64::EPSILON {
+        adt = 2.0;
+    }
+    let d = 2.0 + adt;
+    ((2.0 - adt) / d, 2.0 / d)
+}
+
+/// A rigid body in leapfrog form: position and orientation at step n, linear velocity and world
+/// angular momentum at step n − ½ (SI units, world frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RigidBody {
+    /// Centre of mass at step n (m).
+    pub position: DVec3,
+    /// Orientation at step n, unit quaternion body to world.
+    pub orientation: DQuat,
+    /// Velocity at n − ½ (m/s).
+    pub velocity: DVec3,
+    /// Angular momentum at n − ½, world frame (kg m²/s).
+    pub angular_momentum_world: DVec3,
+    /// Angular velocity at n − ½, world frame (rad/s): taken at the middle of the last rotation
+    /// step, the value consistent with `velocity` for contact laws.
+    pub angular_velocity: DVec3,
+    /// Mass (kg).
+    pub mass: f64,
+    /// Principal moments of inertia about the body axes (kg m²).
+    pub inertia: DVec3,
+    /// Switches.
+    pub flags: BodyFlags,
+}
+
+impl RigidBody {
+    /// A body at rest.
+    pub fn new(
+        position: DVec3,
+        orientation: DQuat,
+        mass: f64,
+        inertia: DVec3,
+        flags: BodyFlags,
+    ) -> Self {
+        RigidBody {
+            position,
+            orientation: orientation.normalize(),
+            velocity: DVec3::ZERO,
+            angular_momentum_world: DVec3::ZERO,
+            angular_velocity: DVec3::ZERO,
+            mass,
+            inertia,
+            flags,
+        }
+    }
+
+    /// World inverse inertia tensor `R I⁻¹ Rᵀ` at the current orientation (1/(kg m²)).
+    pub fn inverse_inertia_world(&self) -> DMat3 {
+        let r = DMat3::from_quat(self.orientation);
+        let inv = DVec3::ONE / self.inertia;
+        DMat3::from_cols(r.x_axis * inv.x, r.y_axis * inv.y, r.z_axis * inv.z) * r.transpose()
+    }
+
+    /// Sets the angular momentum (and the stored half-step angular velocity) from a world
+    /// angular velocity (rad/s) at the current orientation.
+    pub fn set_angular_velocity(&mut self, omega: DVec3) {
+        let r = DMat3::from_quat(self.orientation);
+        let body = r.transpose() * omega;
+        self.angular_momentum_world = r * (body * self.inertia);
+        self.angular_velocity = omega;
+    }
+
+    /// World angular momentum (kg m²/s).
+    pub fn angular_momentum(&self) -> DVec3 {
+        self.angular_momentum_world
+    }
+
+    /// Rotational kinetic energy `½ Σ L_bᵢ²/Iᵢ` (J).
+    pub fn rotational_energy(&self) -> f64 {
+        let lb = self.orientation.inverse() * self.angular_momentum_world;
+        0.5 * (lb * lb / self.inertia).element_sum()
+    }
+
+    /// Translational kinetic energy `½ m v²` (J) of the stored (half-step) velocity.
+    pub fn translational_energy(&self) -> f64 {
+        0.5 * self.mass * self.velocity.length_squared()
+    }
+
+    /// One step of length `dt` (s): `force` (N, without gravity) and `torque` (N m, world) act at
+    /// step n; `gravity` (m/s²) is added when the body's flag is on; `alpha` (1/s) is the
+    /// background damping rate, applied to both velocity and angular momentum in implicit form.
+    /// Afterwards position and orientation are at n + 1, velocity and angular momentum at n + ½.
+    pub fn step(&mut self, force: DVec3, torque: DVec3, gravity: DVec3, dt: f64, alpha: f64) {
+        let (f1, f2) = damping_factors(alpha, dt);
+        let total = if self.flags.gravity {
+            force + gravity * self.mass
+        } else {
+            force
+        };
+        self.velocity = self.velocity * f1 + total * (dt * f2 / self.mass);
+        self.position += self.velocity * dt;
+        if self.flags.rotation {
+            self.angular_momentum_world = self.angular_momentum_world * f1 + torque * (dt * f2);
+            let mut l_body = self.orientation.inverse() * self.angular_momentum_world;
+            self.angular_velocity =
+                free_rotor(&mut self.orientation, &mut l_body, self.inertia, dt);
+            // The free rotor conserves the world angular momentum; recompute it from the body
+            // frame so orientation and momentum stay consistent to round-off.
+            self.angular_momentum_world = self.orientation * l_body;
+        }
+    }
+}
+
+/// Prescribed motion for a body of infinite mass (the pile): constant velocity and angular
+/// velocity, no response to forces. The force on it is logged by the engine.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Kinematic {
+    /// Position (m).
+    pub position: DVec3,
+    /// Orientation, body to world.
+    pub orientation: DQuat,
+    /// Prescribed velocity (m/s).
+    pub velocity: DVec3,
+    /// Prescribed angular velocity (rad/s, world); zero for the pile.
+    pub angular_velocity: DVec3,
+}
+
+impl Kinematic {
+    /// Advances the prescribed motion by `dt` (s).
+    pub fn step(&mut self, dt: f64) {
+        self.position += self.velocity * dt;
+        let w = self.angular_velocity;
+        if w != DVec3::ZERO {
+            let angle = w.length() * dt;
+            self.orientation =
+                (DQuat::from_axis_angle(w.normalize(), angle) * self.orientation).normalize();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn alpha_two_over_dt_removes_velocity_memory_and_zero_leaves_the_plain_scheme() {
+        let dt = 5e-6;
+        let mut b = RigidBody::new(
+            DVec3::ZERO,
+            DQuat::IDENTITY,
+            2.0,
+            DVec3::ONE,
+            BodyFlags::default(),
+        );
+        b.velocity = DVec3::new(3.0, -1.0, 0.5);
+        b.angular_momentum_world = DVec3::new(0.2, 0.1, -0.3);
+        let (f, tau) = (DVec3::new(1.0, 2.0, 3.0), DVec3::new(-1.0, 0.5, 0.25));
+        let mut damped = b;
+        damped.step(f, tau, DVec3::ZERO, dt, 2.0 / dt);
+        assert_eq!(damped.velocity, f * (dt / (2.0 * 2.0)));
+        assert_eq!(
+            damped
+                .angular_momentum_world
+                .to_array()
+                .map(|x| (x * 1e12).round()),
+            (tau * (dt / 2.0)).to_array().map(|x| (x * 1e12).round())
+        );
+        let mut plain = b;
+        plain.step(f, tau, DVec3::ZERO, dt, 0.0);
+        assert_eq!(plain.velocity, b.velocity + f * (dt / 2.0));
+        assert_eq!(plain.position, plain.velocity * dt);
+        // Gravity off means no gravity; rotation off freezes the orientation.
+        let mut frozen = RigidBody::new(
+            DVec3::ZERO,
+            DQuat::IDENTITY,
+            1.0,
+            DVec3::ONE,
+            BodyFlags {
+                rotation: false,
+                gravity: false,
+            },
+        );
+        frozen.step(DVec3::ZERO, tau, DVec3::new(0.0, 0.0, -9.81), dt, 0.0);
+        assert_eq!(frozen.velocity, DVec3::ZERO);
+        assert_eq!(frozen.orientation, DQuat::IDENTITY);
+    }
+
+    #[test]
+    fn kinematic_body_moves_as_prescribed() {
+        let mut k = Kinematic {
+            position: DVec3::ZERO,
+            orientation: DQuat::IDENTITY,
+            velocity: DVec3::new(0.0, 0.0, -0.25),
+            angular_velocity: DVec3::ZERO,
+        };
+        for _ in 0..1000 {
+            k.step(5e-6);
+        }
+        assert!((k.position.z + 0.25 * 5e-3).abs() < 1e-15);
+        assert_eq!(k.orientation, DQuat::IDENTITY);
+    }
+}

@@ -1,0 +1,47 @@
+//! Free rigid-body rotation by symplectic splitting.
+//!
+//! The free rotor `H = Σᵢ Lᵢ²/(2Iᵢ)` (body-frame angular momentum `L`, principal moments `Iᵢ`) is
+//! split into three exactly solvable rotations about the principal axes and composed
+//! symmetrically, `X(h/2) Y(h/2) Z(h) Y(h/2) X(h/2)` — Dullweber, Leimkuhler & McLachlan,
+//! "Symplectic splitting methods for rigid body molecular dynamics", J. Chem. Phys. 107, 5840
+//! (1997). Each sub-step rotates the body about axis i by `h Lᵢ/Iᵢ` and the body-frame `L` back
+//! by the same angle, so the world angular momentum is conserved exactly (to round-off) and the
+//! scheme is symplectic and time-reversible: the energy error stays bounded, O(h²), without drift.
+//! Gyroscopic (Euler) terms are part of the exact sub-flows; nothing is linearised.
+
+use glam::{DQuat, DVec3};
+
+/// Rotates about body axis `axis` (0, 1, 2) by `h L_axis / I_axis`: orientation `q` (body to
+/// world) and body-frame angular momentum `l` are updated in place.
+#[inline(always)]
+fn sub_rotation(q: &mut DQuat, l: &mut DVec3, inv_inertia: DVec3, axis: usize, h: f64) {
+    let phi = h * l[axis] * inv_inertia[axis];
+    let (s, c) = (0.5 * phi).sin_cos();
+    let (sf, cf) = (s * 2.0 * c, c * c - s * s); // sin φ, cos φ from the half angle
+    let (i, j) = ((axis + 1) % 3, (axis + 2) % 3);
+    // L_body ← R_axis(φ)ᵀ L_body.
+    let (li, lj) = (l[i], l[j]);
+    l[i] = cf * li + sf * lj;
+    l[j] = -sf * li + cf * lj;
+    // q ← q ⊗ exp(φ/2 e_axis).
+    let mut v = [0.0; 3];
+    v[axis] = s;
+    *q = *q * DQuat::from_xyzw(v[0], v[1], v[2], c);
+}
+
+/// Advances a free rotor by `h` (s): orientation `q` (body to world, renormalised on return) and
+/// body-frame angular momentum `l_body` (kg m²/s), principal moments `inertia` (kg m²).
+/// Returns the world angular velocity at the middle of the step (rad/s), taken at the centre of
+/// the symmetric composition: the half-step value that contact laws need for second order.
+pub fn free_rotor(q: &mut DQuat, l_body: &mut DVec3, inertia: DVec3, h: f64) -> DVec3 {
+    let inv = DVec3::ONE / inertia;
+    sub_rotation(q, l_body, inv, 0, 0.5 * h);
+    sub_rotation(q, l_body, inv, 1, 0.5 * h);
+    sub_rotation(q, l_body, inv, 2, 0.5 * h);
+    let mid = *q * (*l_body * inv);
+    sub_rotation(q, l_body, inv, 2, 0.5 * h);
+    sub_rotation(q, l_body, inv, 1, 0.5 * h);
+    sub_rotation(q, l_body, inv, 0, 0.5 * h);
+    *q = q.normalize();
+    mid
+}
