@@ -113,6 +113,22 @@ impl RigidBody {
         0.5 * self.mass * self.velocity.length_squared()
     }
 
+    /// Turns full-step initial velocities (`velocity`, `angular_momentum_world` at step 0) into
+    /// the leapfrog's half-step values at −½, given the force and torque at step 0. Without this
+    /// a run that starts with forces acting loses second order in its first step.
+    pub fn start_half_step(&mut self, force: DVec3, torque: DVec3, gravity: DVec3, dt: f64) {
+        let total = if self.flags.gravity {
+            force + gravity * self.mass
+        } else {
+            force
+        };
+        self.velocity -= total * (0.5 * dt / self.mass);
+        if self.flags.rotation {
+            self.angular_momentum_world -= torque * (0.5 * dt);
+            self.angular_velocity = self.inverse_inertia_world() * self.angular_momentum_world;
+        }
+    }
+
     /// One step of length `dt` (s): `force` (N, without gravity) and `torque` (N m, world) act at
     /// step n; `gravity` (m/s²) is added when the body's flag is on; `alpha` (1/s) is the
     /// background damping rate, applied to both velocity and angular momentum in implicit form.
