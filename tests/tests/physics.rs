@@ -4,8 +4,8 @@
 
 use glam::{DQuat, DVec3};
 use micromorph_contact::{
-    ContactHistory, Law, Material, PairParameters, effective_mass, evaluate, relative_velocity,
-    restitution::restitution, torques,
+    BodyMotion, ContactHistory, Law, Material, PairParameters, RelativeMotion, effective_mass,
+    evaluate, restitution::restitution, torques,
 };
 use micromorph_geometry::{
     ContactGeometry, Ellipsoid, Plane, SolverOptions, ellipsoid_ellipsoid, ellipsoid_plane,
@@ -38,6 +38,32 @@ impl Grain {
     }
 }
 
+/// What the contact law needs of a leapfrog body.
+fn motion(b: &RigidBody, dt: f64) -> BodyMotion {
+    BodyMotion {
+        centre: b.position,
+        velocity_half: b.velocity,
+        angular_velocity_half: b.angular_velocity,
+        velocity: b.velocity_now(dt),
+        angular_velocity: b.angular_velocity_now(dt),
+    }
+}
+
+/// The contact of a grain (body 1) with a wall at rest (body 2).
+fn wall_contact(
+    b: &RigidBody,
+    geom: &ContactGeometry,
+    params: &PairParameters,
+    history: &mut ContactHistory,
+    dt: f64,
+) -> (DVec3, DVec3, f64) {
+    let wall = BodyMotion::steady(geom.point2, DVec3::ZERO, DVec3::ZERO);
+    let rel = RelativeMotion::new(geom.point, geom.normal, history, &motion(b, dt), &wall, dt);
+    let r = evaluate(Law::HertzMindlin, params, geom, &rel, b.mass, history, dt);
+    let f = -r.force;
+    (f, (geom.point - b.position).cross(f), r.normal_force)
+}
+
 /// Forces on 1 and 2 from their contact (force, torque) and the geometry, or zero.
 fn pair_forces(
     g1: &Grain,
@@ -54,18 +80,16 @@ fn pair_forces(
         return ((DVec3::ZERO, DVec3::ZERO), (DVec3::ZERO, DVec3::ZERO), geom);
     }
     let (b1, b2) = (&g1.body, &g2.body);
-    let vrel = relative_velocity(
+    let rel = RelativeMotion::new(
         geom.point,
-        b1.position,
-        b1.velocity,
-        b1.angular_velocity,
-        b2.position,
-        b2.velocity,
-        b2.angular_velocity,
+        geom.normal,
+        history,
+        &motion(b1, dt),
+        &motion(b2, dt),
+        dt,
     );
-    let spin = 0.5 * (b1.angular_velocity + b2.angular_velocity).dot(geom.normal);
     let m = effective_mass(b1.mass, b2.mass);
-    let r = evaluate(law, params, &geom, vrel, spin, m, history, dt);
+    let r = evaluate(law, params, &geom, &rel, m, history, dt);
     let (t1, t2) = torques(geom.point, b1.position, b2.position, r.force);
     ((-r.force, t1), (r.force, t2), geom)
 }
@@ -186,13 +210,14 @@ fn incline(theta: f64, mu: f64) -> (f64, f64, usize) {
         let geom = ellipsoid_plane(&grain.shape(), &plane);
         let mut f = DVec3::ZERO;
         if geom.overlaps() {
-            // Body 1 is the grain, body 2 the wall at rest: relative velocity of 2 w.r.t. 1.
+            let wall = BodyMotion::steady(geom.point2, DVec3::ZERO, DVec3::ZERO);
+            let rel =
+                RelativeMotion::new(geom.point, geom.normal, &history, &motion(b, dt), &wall, dt);
             let r = evaluate(
                 Law::HertzMindlin,
                 &params,
                 &geom,
-                -b.velocity,
-                0.0,
+                &rel,
                 b.mass,
                 &mut history,
                 dt,
@@ -250,8 +275,7 @@ fn tangential_spring_turns_with_the_pair_and_creates_no_energy() {
         Law::HertzMindlin,
         &params,
         &geom,
-        DVec3::ZERO,
-        0.0,
+        &RelativeMotion::uniform(DVec3::ZERO, 0.0),
         1e-5,
         &mut h,
         dt,
@@ -261,8 +285,7 @@ fn tangential_spring_turns_with_the_pair_and_creates_no_energy() {
             Law::HertzMindlin,
             &params,
             &geom,
-            DVec3::new(0.0, 1e-3, 2e-4),
-            0.0,
+            &RelativeMotion::uniform(DVec3::new(0.0, 1e-3, 2e-4), 0.0),
             1e-5,
             &mut h,
             dt,
@@ -287,8 +310,7 @@ fn tangential_spring_turns_with_the_pair_and_creates_no_energy() {
             Law::HertzMindlin,
             &params,
             &g,
-            DVec3::ZERO,
-            twist,
+            &RelativeMotion::uniform(DVec3::ZERO, twist),
             1e-5,
             &mut h,
             dt,
@@ -317,7 +339,15 @@ fn tangential_spring_turns_with_the_pair_and_creates_no_energy() {
             // Triangle wave of the tangential displacement: 0 → +A → −A → 0.
             let dir = if k < n || k >= 3 * n { 1.0 } else { -1.0 };
             let v = DVec3::Y * (dir * amplitude / (n as f64 * dt));
-            let r = evaluate(Law::HertzMindlin, &params, &geom, v, 0.0, 1e-5, &mut h, dt);
+            let r = evaluate(
+                Law::HertzMindlin,
+                &params,
+                &geom,
+                &RelativeMotion::uniform(v, 0.0),
+                1e-5,
+                &mut h,
+                dt,
+            );
             // Body 2 moves by v dt against the spring force on it (r.tangential_force).
             work -= 0.5 * (f_old + r.tangential_force).dot(v * dt);
             f_old = r.tangential_force;
@@ -440,20 +470,8 @@ fn dropped_ellipsoid_settles_on_its_shortest_axis_with_its_weight() {
         let geom = ellipsoid_plane(&grain.shape(), &plane);
         let (mut f, mut tq) = (DVec3::ZERO, DVec3::ZERO);
         if geom.overlaps() {
-            let vrel = -(b.velocity + b.angular_velocity.cross(geom.point - b.position));
-            let r = evaluate(
-                Law::HertzMindlin,
-                &params,
-                &geom,
-                vrel,
-                0.5 * b.angular_velocity.dot(geom.normal),
-                b.mass,
-                &mut history,
-                dt,
-            );
-            f = -r.force;
-            tq = (geom.point - b.position).cross(f);
-            normal_force = r.normal_force;
+            let (force, torque, fnorm) = wall_contact(b, &geom, &params, &mut history, dt);
+            (f, tq, normal_force) = (force, torque, fnorm);
         } else {
             history = ContactHistory::default();
         }
@@ -489,23 +507,19 @@ fn spinning_pair(dt: f64, t_end: f64, zeta: f64, mu: f64) -> [f64; 14] {
     g1.body.set_angular_velocity(DVec3::new(0.0, 0.0, 300.0));
     g2.body.set_angular_velocity(DVec3::new(100.0, -50.0, 0.0));
     let mut history = ContactHistory::default();
-    let ((f1, t1), (f2, t2), _) = pair_forces(
-        &g1,
-        &g2,
-        Law::HertzMindlin,
-        &params,
-        &mut history.clone(),
-        dt,
-    );
+    // Forces at step 0 (no time has passed: no tangential increment), then the leapfrog offset.
+    let ((mut f1, mut t1), (mut f2, mut t2), _) =
+        pair_forces(&g1, &g2, Law::HertzMindlin, &params, &mut history, 0.0);
     g1.body.start_half_step(f1, t1, DVec3::ZERO, dt);
     g2.body.start_half_step(f2, t2, DVec3::ZERO, dt);
     let steps = (t_end / dt).round() as usize;
     for _ in 0..steps {
-        let ((f1, t1), (f2, t2), geom) =
-            pair_forces(&g1, &g2, Law::HertzMindlin, &params, &mut history, dt);
-        assert!(geom.overlaps(), "the pair separated before t_end");
         g1.body.step(f1, t1, DVec3::ZERO, dt, 0.0);
         g2.body.step(f2, t2, DVec3::ZERO, dt, 0.0);
+        let geom;
+        ((f1, t1), (f2, t2), geom) =
+            pair_forces(&g1, &g2, Law::HertzMindlin, &params, &mut history, dt);
+        assert!(geom.overlaps(), "the pair separated before t_end");
     }
     // Positions (mm) and orientations at step N: the leapfrog's full-step quantities (its
     // velocities live at half steps, so comparing them across step sizes would compare times).
@@ -520,10 +534,13 @@ fn spinning_pair(dt: f64, t_end: f64, zeta: f64, mu: f64) -> [f64; 14] {
 
 #[test]
 fn trajectories_converge_at_second_order() {
+    // Damped (ζ = 0.1), sticking (μ = 10), spinning ellipsoids in contact: halving Δt cuts the
+    // error 4×. With Coulomb slip active (μ = 0.5) the spring–slider's return mapping is first
+    // order (measured 2.0×), as in every incremental-spring DEM code; see docs/physics.md.
     let t_end = 1e-4;
     let dt = 1e-6;
-    for (zeta, mu) in [(0.0, 0.0), (0.0, 10.0), (0.1, 10.0), (0.1, 0.5)] {
-        let reference = spinning_pair(dt / 32.0, t_end, zeta, mu);
+    for (zeta, mu) in [(0.0, 0.0), (0.1, 10.0)] {
+        let reference = spinning_pair(dt / 64.0, t_end, zeta, mu);
         let err = |dt: f64| {
             let s = spinning_pair(dt, t_end, zeta, mu);
             s.iter()
@@ -532,75 +549,11 @@ fn trajectories_converge_at_second_order() {
                 .sum::<f64>()
                 .sqrt()
         };
-        let (e1, e2, e3) = (err(dt), err(dt / 2.0), err(dt / 4.0));
-        eprintln!(
-            "zeta {zeta} mu {mu}: errors {e1:e}, {e2:e}, {e3:e}: ratios {} {}",
-            e1 / e2,
-            e2 / e3
-        );
-    }
-}
-
-#[test]
-fn zz_debug_headon_convergence() {
-    let m = Material::new(1e8, 0.25, 2650.0).unwrap();
-    let params = PairParameters::new(&m, &m, 0.0, 0.0);
-    let run = |dt: f64, axes: DVec3, spin: bool| {
-        let mut g1 = Grain::new(
-            DVec3::new(-2.2e-3, -0.6e-3, 0.0),
-            DQuat::from_rotation_z(0.3),
-            axes,
-            m.density,
-        );
-        let mut g2 = Grain::new(
-            DVec3::new(2.2e-3, 0.6e-3, 0.2e-3),
-            DQuat::from_rotation_y(0.5),
-            axes,
-            m.density,
-        );
-        g1.body.velocity = DVec3::new(0.3, 0.02, 0.0);
-        g2.body.velocity = DVec3::new(-0.3, 0.0, 0.01);
-        if spin {
-            g1.body.set_angular_velocity(DVec3::new(0.0, 0.0, 300.0));
-            g2.body.set_angular_velocity(DVec3::new(100.0, -50.0, 0.0));
-        } else {
-            g1.body.flags.rotation = false;
-            g2.body.flags.rotation = false;
-        }
-        let mut h = ContactHistory::default();
-        let steps = (12e-3 / dt).round() as usize;
-        for _ in 0..steps {
-            let ((f1, t1), (f2, t2), _) =
-                pair_forces(&g1, &g2, Law::HertzMindlin, &params, &mut h, dt);
-            g1.body.step(f1, t1, DVec3::ZERO, dt, 0.0);
-            g2.body.step(f2, t2, DVec3::ZERO, dt, 0.0);
-        }
-        [
-            g2.body.velocity.x,
-            g2.body.velocity.y,
-            g2.body.velocity.z,
-            g1.body.position.x * 1e3,
-        ]
-    };
-    for (axes, spin) in [
-        (DVec3::splat(2e-3), false),
-        (DVec3::new(2e-3, 1.6e-3, 1.2e-3), false),
-        (DVec3::new(2e-3, 1.6e-3, 1.2e-3), true),
-    ] {
-        let r = run(2e-6 / 32.0, axes, spin);
-        let errs: Vec<f64> = (0..4)
-            .map(|k| {
-                let s = run(2e-6 / (1 << k) as f64, axes, spin);
-                s.iter()
-                    .zip(&r)
-                    .map(|(a, b)| (a - b).powi(2))
-                    .sum::<f64>()
-                    .sqrt()
-            })
-            .collect();
-        eprintln!(
-            "axes {axes} spin {spin}: {errs:?} ratios {:?}",
-            errs.windows(2).map(|w| w[0] / w[1]).collect::<Vec<_>>()
+        let (e1, e2) = (err(dt), err(dt / 2.0));
+        let ratio = e1 / e2;
+        assert!(
+            (3.5..=4.5).contains(&ratio),
+            "ζ {zeta}, μ {mu}: errors {e1:e}, {e2:e}, ratio {ratio}"
         );
     }
 }

@@ -27,6 +27,103 @@ pub struct ContactHistory {
     /// The contact normal of the last evaluation (from body 1 to 2); zero for a new contact.
     /// It transports `tangential` and warm-starts the geometry solve.
     pub normal: DVec3,
+    /// The contact point of the last evaluation (m); with the current one it gives the
+    /// mid-step lever arms of the tangential increment.
+    pub point: DVec3,
+}
+
+/// The motion of one body as a contact law needs it (SI units, world frame). Leapfrog keeps
+/// velocities at half steps: the tangential spring integrates the mid-step velocity over the
+/// step, while the dashpot needs the velocity at the current time.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BodyMotion {
+    /// Centre of mass now (m).
+    pub centre: DVec3,
+    /// Velocity over the last step, at its middle (m/s).
+    pub velocity_half: DVec3,
+    /// Angular velocity over the last step, at its middle (rad/s).
+    pub angular_velocity_half: DVec3,
+    /// Velocity now (m/s), e.g. the half-step value plus half a step of the last acceleration.
+    pub velocity: DVec3,
+    /// Angular velocity now (rad/s).
+    pub angular_velocity: DVec3,
+}
+
+impl BodyMotion {
+    /// A body at rest (walls) or moving steadily (kinematic bodies: both velocities equal).
+    pub fn steady(centre: DVec3, velocity: DVec3, angular_velocity: DVec3) -> Self {
+        BodyMotion {
+            centre,
+            velocity_half: velocity,
+            angular_velocity_half: angular_velocity,
+            velocity,
+            angular_velocity,
+        }
+    }
+}
+
+/// The relative motion at a contact: body 2 relative to body 1 at the contact point.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RelativeMotion {
+    /// Mid-step relative velocity (m/s): the tangential increment is this times Δt. Lever arms
+    /// are taken at mid-step (centres half a step back, the contact point averaged with the last
+    /// one), which keeps the spring second-order accurate.
+    pub step_velocity: DVec3,
+    /// Relative velocity now (m/s), for the dashpot.
+    pub velocity: DVec3,
+    /// Mean spin of the pair about the normal over the step, `½(ω₁ + ω₂)·n` (rad/s).
+    pub spin: f64,
+}
+
+impl RelativeMotion {
+    /// The relative motion at contact point `point` with normal `normal`, for a step `dt` (s);
+    /// `history` supplies the previous contact point when the contact persists.
+    pub fn new(
+        point: DVec3,
+        normal: DVec3,
+        history: &ContactHistory,
+        b1: &BodyMotion,
+        b2: &BodyMotion,
+        dt: f64,
+    ) -> Self {
+        let mid_point = if history.normal != DVec3::ZERO {
+            0.5 * (point + history.point)
+        } else {
+            point
+        };
+        let c1 = b1.centre - b1.velocity_half * (0.5 * dt);
+        let c2 = b2.centre - b2.velocity_half * (0.5 * dt);
+        RelativeMotion {
+            step_velocity: relative_velocity(
+                mid_point,
+                c1,
+                b1.velocity_half,
+                b1.angular_velocity_half,
+                c2,
+                b2.velocity_half,
+                b2.angular_velocity_half,
+            ),
+            velocity: relative_velocity(
+                point,
+                b1.centre,
+                b1.velocity,
+                b1.angular_velocity,
+                b2.centre,
+                b2.velocity,
+                b2.angular_velocity,
+            ),
+            spin: 0.5 * (b1.angular_velocity_half + b2.angular_velocity_half).dot(normal),
+        }
+    }
+
+    /// The same velocity for both uses (a prescribed motion, or tests of the law alone).
+    pub fn uniform(velocity: DVec3, spin: f64) -> Self {
+        RelativeMotion {
+            step_velocity: velocity,
+            velocity,
+            spin,
+        }
+    }
 }
 
 /// The result of one law evaluation.
@@ -93,27 +190,22 @@ fn transport(history: &ContactHistory, n: DVec3, twist: f64) -> DVec3 {
 
 /// Evaluates `law` for one contact.
 ///
-/// `relative_velocity` is the velocity of body 2 relative to body 1 at the contact point (m/s,
-/// see [`relative_velocity`]); `spin` the mean angular velocity of the pair about the normal,
-/// `½(ω₁ + ω₂)·n` (rad/s); `effective_mass` `m*` (kg, see [`crate::effective_mass`]); `dt` the
-/// step (s). The history is transported, incremented by the tangential relative displacement,
-/// capped by Coulomb, and reset when the bodies no longer overlap.
-#[allow(
-    clippy::too_many_arguments,
-    reason = "each argument is one physical input"
-)]
+/// `motion` is the relative motion at the contact point ([`RelativeMotion::new`]);
+/// `effective_mass` `m*` (kg, see [`crate::effective_mass`]); `dt` the time since the last
+/// evaluation (s; 0 for the first evaluation of a run, so pre-existing contacts start with an
+/// unloaded spring). The history is transported, incremented by the tangential relative
+/// displacement, capped by Coulomb, and reset when the bodies no longer overlap.
 pub fn evaluate(
     law: Law,
     params: &PairParameters,
     geometry: &ContactGeometry,
-    relative_velocity: DVec3,
-    spin: f64,
+    motion: &RelativeMotion,
     effective_mass: f64,
     history: &mut ContactHistory,
     dt: f64,
 ) -> ContactResponse {
     let delta = geometry.depth;
-    if !(delta > 0.0) {
+    if delta.is_nan() || delta <= 0.0 {
         *history = ContactHistory::default();
         return ContactResponse::default();
     }
@@ -140,16 +232,23 @@ pub fn evaluate(
         ),
     };
     // Normal: elastic + dashpot on the approach rate δ̇ = −v·n, never attractive.
-    let vn = relative_velocity.dot(n);
-    let approach = -vn;
+    let approach = -motion.velocity.dot(n);
     let damping = 2.0 * params.damping_ratio * (effective_mass * kn).sqrt();
     let normal_force = (fn_elastic + damping * approach).max(0.0);
     let damping_applied = normal_force - fn_elastic;
 
     // Tangential: transport, increment, Coulomb cap.
-    let mut xi = transport(history, n, spin * dt);
-    let vt = relative_velocity - n * vn;
-    xi += vt * dt;
+    let mut xi = transport(history, n, motion.spin * dt);
+    let vt = motion.step_velocity - n * motion.step_velocity.dot(n);
+    // A contact that formed during this step has existed for about δ/δ̇, not a whole step:
+    // crediting a full Δt of sliding would leave an O(Δt) error in the spring for the whole
+    // contact.
+    let elapsed = if history.normal == DVec3::ZERO && approach > 0.0 {
+        dt.min(delta / approach)
+    } else {
+        dt
+    };
+    xi += vt * elapsed;
     let mut ft = -xi * kt;
     let cap = params.friction * normal_force;
     let ft_len = ft.length();
@@ -165,6 +264,7 @@ pub fn evaluate(
     }
     history.tangential = xi;
     history.normal = n;
+    history.point = geometry.point;
     ContactResponse {
         force: n * normal_force + ft,
         normal_force,

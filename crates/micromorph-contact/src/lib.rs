@@ -17,7 +17,7 @@
 //!
 //! ```
 //! use glam::DVec3;
-//! use micromorph_contact::{ContactHistory, Law, Material, PairParameters, evaluate};
+//! use micromorph_contact::{ContactHistory, Law, Material, PairParameters, RelativeMotion, evaluate};
 //! use micromorph_geometry::{Ellipsoid, SolverOptions, ellipsoid_ellipsoid};
 //!
 //! let quartz = Material::new(2.9e10, 0.25, 2650.0).unwrap();
@@ -26,7 +26,8 @@
 //! let b = Ellipsoid::sphere(DVec3::new(2e-3 - 1e-6, 0.0, 0.0), 1e-3).unwrap();
 //! let geom = ellipsoid_ellipsoid(&a, &b, None, &SolverOptions::default());
 //! let mut history = ContactHistory::default();
-//! let r = evaluate(Law::HertzMindlin, &pair, &geom, DVec3::ZERO, 0.0, 1e-6, &mut history, 1e-7);
+//! let still = RelativeMotion::uniform(DVec3::ZERO, 0.0);
+//! let r = evaluate(Law::HertzMindlin, &pair, &geom, &still, 1e-6, &mut history, 1e-7);
 //! // Hertz: (4/3) E* √R δ^{3/2} with E* = E/(2(1 − ν²)), R = 0.5 mm, δ = 1 µm.
 //! let e_star = 2.9e10 / (2.0 * (1.0 - 0.0625));
 //! let want = 4.0 / 3.0 * e_star * (0.5e-3f64).sqrt() * (1e-6f64).powf(1.5);
@@ -39,5 +40,8 @@ mod law;
 mod material;
 pub mod restitution;
 
-pub use law::{ContactHistory, ContactResponse, Law, evaluate, relative_velocity, torques};
+pub use law::{
+    BodyMotion, ContactHistory, ContactResponse, Law, RelativeMotion, evaluate, relative_velocity,
+    torques,
+};
 pub use material::{Material, MaterialError, PairParameters, effective_mass};

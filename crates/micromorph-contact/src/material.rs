@@ -26,7 +26,7 @@ pub struct Material {
 impl Material {
     /// A validated material: `young > 0` (may be infinite), `−1 < poisson < 0.5`, `density > 0`.
     pub fn new(young: f64, poisson: f64, density: f64) -> Result<Self, MaterialError> {
-        if !(young > 0.0) {
+        if young.is_nan() || young <= 0.0 {
             return Err(MaterialError(format!(
                 "young = {young} Pa: must be > 0 (inf for rigid)"
             )));

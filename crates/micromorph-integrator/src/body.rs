@@ -58,6 +58,10 @@ pub struct RigidBody {
     pub inertia: DVec3,
     /// Switches.
     pub flags: BodyFlags,
+    /// Total acceleration of the last step (m/s²), for [`RigidBody::velocity_now`].
+    pub acceleration: DVec3,
+    /// Torque of the last step (N m, world), for [`RigidBody::angular_velocity_now`].
+    pub torque: DVec3,
 }
 
 impl RigidBody {
@@ -78,7 +82,23 @@ impl RigidBody {
             mass,
             inertia,
             flags,
+            acceleration: DVec3::ZERO,
+            torque: DVec3::ZERO,
         }
+    }
+
+    /// Velocity at the current step n (m/s), predicted from the half-step value and the last
+    /// acceleration: `v_{n−½} + ½Δt a_{n−1}`, second-order accurate (for dashpots).
+    pub fn velocity_now(&self, dt: f64) -> DVec3 {
+        self.velocity + self.acceleration * (0.5 * dt)
+    }
+
+    /// Angular velocity at step n (rad/s, world): `I⁻¹(q_n) (L_{n−½} + ½Δt τ_{n−1})`.
+    pub fn angular_velocity_now(&self, dt: f64) -> DVec3 {
+        if !self.flags.rotation {
+            return DVec3::ZERO;
+        }
+        self.inverse_inertia_world() * (self.angular_momentum_world + self.torque * (0.5 * dt))
     }
 
     /// World inverse inertia tensor `R I⁻¹ Rᵀ` at the current orientation (1/(kg m²)).
@@ -113,16 +133,23 @@ impl RigidBody {
         0.5 * self.mass * self.velocity.length_squared()
     }
 
+    /// Contact force plus gravity when the body's gravity flag is on (N).
+    fn total_force(&self, force: DVec3, gravity: DVec3) -> DVec3 {
+        if self.flags.gravity {
+            force + gravity * self.mass
+        } else {
+            force
+        }
+    }
+
     /// Turns full-step initial velocities (`velocity`, `angular_momentum_world` at step 0) into
     /// the leapfrog's half-step values at −½, given the force and torque at step 0. Without this
     /// a run that starts with forces acting loses second order in its first step.
     pub fn start_half_step(&mut self, force: DVec3, torque: DVec3, gravity: DVec3, dt: f64) {
-        let total = if self.flags.gravity {
-            force + gravity * self.mass
-        } else {
-            force
-        };
+        let total = self.total_force(force, gravity);
         self.velocity -= total * (0.5 * dt / self.mass);
+        self.acceleration = total / self.mass;
+        self.torque = torque;
         if self.flags.rotation {
             self.angular_momentum_world -= torque * (0.5 * dt);
             self.angular_velocity = self.inverse_inertia_world() * self.angular_momentum_world;
@@ -135,11 +162,9 @@ impl RigidBody {
     /// Afterwards position and orientation are at n + 1, velocity and angular momentum at n + ½.
     pub fn step(&mut self, force: DVec3, torque: DVec3, gravity: DVec3, dt: f64, alpha: f64) {
         let (f1, f2) = damping_factors(alpha, dt);
-        let total = if self.flags.gravity {
-            force + gravity * self.mass
-        } else {
-            force
-        };
+        let total = self.total_force(force, gravity);
+        self.acceleration = total / self.mass;
+        self.torque = torque;
         self.velocity = self.velocity * f1 + total * (dt * f2 / self.mass);
         self.position += self.velocity * dt;
         if self.flags.rotation {
