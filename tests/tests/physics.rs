@@ -162,6 +162,10 @@ fn head_on_impacts_are_elastic_and_last_the_hertz_time() {
         (DVec3::new(2e-3, 1.6e-3, 1.2e-3), "ellipsoids along a"),
     ] {
         let (e, duration, tc) = head_on(axes, 0.2, 0.0, 400.0);
+        eprintln!(
+            "{name}: restitution {e:.8}, duration / Hertz {:.5}",
+            duration / tc
+        );
         assert!((e - 1.0).abs() < 1e-4, "{name}: restitution {e}");
         assert!(
             (duration / tc - 1.0).abs() < 0.01,
@@ -175,6 +179,7 @@ fn restitution_follows_the_damping_relation() {
     for zeta in [0.05, 0.1, 0.2, 0.3] {
         let (e, _, _) = head_on(DVec3::splat(1e-3), 0.2, zeta, 200.0);
         let want = restitution(zeta);
+        eprintln!("ζ = {zeta}: measured e = {e:.5}, relation {want:.5}");
         assert!(
             (e / want - 1.0).abs() < 0.02,
             "ζ = {zeta}: measured {e}, relation {want}"
@@ -253,6 +258,7 @@ fn incline_sticks_below_the_friction_angle_and_slides_above_it() {
     let theta = 0.7f64.atan();
     let (a, _, slides) = incline(theta, mu);
     let want = 9.81 * (theta.sin() - mu * theta.cos());
+    eprintln!("incline: a = {a:.6} m/s², g(sinθ − μcosθ) = {want:.6}");
     assert!(slides > 0);
     assert!(
         (a / want - 1.0).abs() < 0.01,
@@ -434,6 +440,7 @@ fn torque_free_asymmetric_top_conserves_and_flips_on_time() {
         prev = ly;
     }
     let drift = (last - first) / e0;
+    eprintln!("top: energy drift {drift:e}, |L| error {max_l_err:e}, |q| error {max_q_err:e}");
     assert!(drift.abs() <= 1e-6, "energy drift {drift:e}");
     assert!(max_l_err <= 1e-6, "|L| drift {max_l_err:e}");
     assert!(max_q_err <= 1e-12, "quaternion norm error {max_q_err:e}");
@@ -445,6 +452,12 @@ fn torque_free_asymmetric_top_conserves_and_flips_on_time() {
     let k2 = (i2 - i1) * (two_e * i3 - l2) / ((i3 - i2) * (l2 - two_e * i1));
     let half_period = 2.0 * elliptic_k(k2.sqrt()) / p;
     assert!(crossings.len() > 10, "{} flips", crossings.len());
+    eprintln!(
+        "top: {} flips, mean interval {:.6} s, analytic {:.6} s",
+        crossings.len(),
+        (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64,
+        half_period
+    );
     let measured = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
     assert!(
         (measured / half_period - 1.0).abs() < 0.01,
@@ -482,6 +495,11 @@ fn dropped_ellipsoid_settles_on_its_shortest_axis_with_its_weight() {
     let c_axis = grain.body.orientation * DVec3::Z;
     assert!(c_axis.z.abs() > 1.0 - 1e-6, "shortest axis {c_axis}");
     let weight = grain.body.mass * 9.81;
+    eprintln!(
+        "settled: c·z = {:.9}, contact force / weight = {:.9}",
+        c_axis.z.abs(),
+        normal_force / weight
+    );
     assert!(
         (normal_force / weight - 1.0).abs() < 1e-6,
         "contact force {normal_force} vs weight {weight}"
@@ -551,6 +569,7 @@ fn trajectories_converge_at_second_order() {
         };
         let (e1, e2) = (err(dt), err(dt / 2.0));
         let ratio = e1 / e2;
+        eprintln!("convergence ζ {zeta}, μ {mu}: errors {e1:e}, {e2:e}, ratio {ratio:.3}");
         assert!(
             (3.5..=4.5).contains(&ratio),
             "ζ {zeta}, μ {mu}: errors {e1:e}, {e2:e}, ratio {ratio}"
