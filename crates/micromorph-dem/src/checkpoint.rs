@@ -1,0 +1,308 @@
+//! Checkpoints: everything a run needs to resume bit-exactly, in a versioned little-endian binary
+//! file with a trailing checksum.
+//!
+//! Layout: magic `MMCHKPT\0`, format version (u32), hash of the engine configuration (u64),
+//! step, time, RNG state, grains (id, semi-axes, material, full rigid-body state including the
+//! last acceleration and torque), walls, kinematic bodies, the Verlet list (pairs, reference
+//! positions, build count), every contact history, the energy ledger and solver statistics,
+//! then FNV-1a-64 of all preceding bytes. A truncated or corrupted file, one from another format
+//! version, or one written under another configuration is refused with a message saying which.
+
+use glam::{DQuat, DVec3};
+use micromorph_broadphase::VerletList;
+use micromorph_contact::ContactHistory;
+use micromorph_geometry::Plane;
+use micromorph_integrator::{BodyFlags, RigidBody};
+
+use crate::{DemError, EngineConfig, Grains, KinematicBody, Simulation, Wall, energy::EnergyLedger};
+
+const MAGIC: &[u8; 8] = b"MMCHKPT\0";
+/// Format version written by this build.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// FNV-1a, 64 bit.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// A stable hash of the engine configuration (its exact `Debug` text: f64 prints round-trip).
+pub fn config_hash(config: &EngineConfig) -> u64 {
+    fnv1a(format!("{config:?}").as_bytes())
+}
+
+struct W(Vec<u8>);
+impl W {
+    fn u32(&mut self, v: u32) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn u64(&mut self, v: u64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f64(&mut self, v: f64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn v3(&mut self, v: DVec3) {
+        v.to_array().into_iter().for_each(|x| self.f64(x));
+    }
+    fn q(&mut self, q: DQuat) {
+        q.to_array().into_iter().for_each(|x| self.f64(x));
+    }
+    fn hist(&mut self, h: &ContactHistory) {
+        self.v3(h.tangential);
+        self.v3(h.normal);
+        self.v3(h.point);
+    }
+}
+
+struct R<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+impl R<'_> {
+    fn take(&mut self, n: usize) -> Result<&[u8], DemError> {
+        if self.at + n > self.b.len() {
+            return Err(DemError::Checkpoint(format!("truncated: needed {n} more bytes at offset {}", self.at)));
+        }
+        let s = &self.b[self.at..self.at + n];
+        self.at += n;
+        Ok(s)
+    }
+    fn u32(&mut self) -> Result<u32, DemError> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap_or_default()))
+    }
+    fn u64(&mut self) -> Result<u64, DemError> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap_or_default()))
+    }
+    fn f64(&mut self) -> Result<f64, DemError> {
+        Ok(f64::from_le_bytes(self.take(8)?.try_into().unwrap_or_default()))
+    }
+    fn v3(&mut self) -> Result<DVec3, DemError> {
+        Ok(DVec3::new(self.f64()?, self.f64()?, self.f64()?))
+    }
+    fn q(&mut self) -> Result<DQuat, DemError> {
+        Ok(DQuat::from_xyzw(self.f64()?, self.f64()?, self.f64()?, self.f64()?))
+    }
+    fn hist(&mut self) -> Result<ContactHistory, DemError> {
+        Ok(ContactHistory { tangential: self.v3()?, normal: self.v3()?, point: self.v3()? })
+    }
+    fn count(&mut self, what: &str) -> Result<usize, DemError> {
+        let n = self.u64()? as usize;
+        if n > self.b.len() {
+            return Err(DemError::Checkpoint(format!("corrupt: {what} count {n} exceeds the file size")));
+        }
+        Ok(n)
+    }
+}
+
+impl Simulation {
+    /// The checkpoint bytes of the current state.
+    pub fn checkpoint_bytes(&self) -> Vec<u8> {
+        let mut w = W(Vec::new());
+        w.0.extend_from_slice(MAGIC);
+        w.u32(FORMAT_VERSION);
+        w.u64(config_hash(&self.config));
+        w.u64(self.step);
+        w.f64(self.time);
+        w.u64(self.rng.state);
+        let g = &self.grains;
+        w.u64(g.len() as u64);
+        for k in 0..g.len() {
+            let b = &g.body[k];
+            w.u64(g.id[k]);
+            w.v3(g.semi_axes[k]);
+            w.u64(g.material[k] as u64);
+            w.v3(b.position);
+            w.q(b.orientation);
+            w.v3(b.velocity);
+            w.v3(b.angular_momentum_world);
+            w.v3(b.angular_velocity);
+            w.f64(b.mass);
+            w.v3(b.inertia);
+            w.u32(u32::from(b.flags.rotation) | u32::from(b.flags.gravity) << 1);
+            w.v3(b.acceleration);
+            w.v3(b.torque);
+        }
+        w.u64(self.walls.len() as u64);
+        for wall in &self.walls {
+            w.v3(wall.plane.point());
+            w.v3(wall.plane.normal());
+            w.u64(wall.material as u64);
+        }
+        w.u64(self.bodies.len() as u64);
+        for b in &self.bodies {
+            w.v3(b.semi_axes);
+            w.v3(b.position);
+            w.q(b.orientation);
+            w.v3(b.velocity);
+            w.u64(b.material as u64);
+        }
+        w.f64(self.verlet.skin());
+        w.u64(self.verlet.builds());
+        w.u64(self.verlet.pairs().len() as u64);
+        for &(i, j) in self.verlet.pairs() {
+            w.u32(i);
+            w.u32(j);
+        }
+        w.u64(self.verlet.reference_positions().len() as u64);
+        for x in self.verlet.reference_positions() {
+            w.v3(*x);
+        }
+        w.u64(self.pair_hist.len() as u64);
+        self.pair_hist.iter().for_each(|h| w.hist(h));
+        w.u64(self.ext_hist.len() as u64);
+        self.ext_hist.iter().for_each(|h| w.hist(h));
+        let e = &self.energy;
+        for x in [e.kinetic, e.rotational, e.elastic, e.gravitational, e.dissipated, e.work_by_bodies, e.dissipated_pending] {
+            w.f64(x);
+        }
+        let s = &self.stats;
+        for x in [s.solves, s.separated, s.not_converged, s.iterations] {
+            w.u64(x);
+        }
+        w.u32(s.max_iterations);
+        let sum = fnv1a(&w.0);
+        w.u64(sum);
+        w.0
+    }
+
+    /// Writes a checkpoint to `path` (through a temporary file, so a crash never leaves a
+    /// half-written checkpoint under the final name).
+    pub fn write_checkpoint(&self, path: &std::path::Path) -> std::io::Result<()> {
+        let tmp = path.with_extension("tmp");
+        std::fs::write(&tmp, self.checkpoint_bytes())?;
+        std::fs::rename(tmp, path)
+    }
+
+    /// Restores a simulation from checkpoint bytes under `config` (which must be the one it was
+    /// written with: its hash is checked).
+    pub fn from_checkpoint(config: EngineConfig, bytes: &[u8]) -> Result<Self, DemError> {
+        if bytes.len() < MAGIC.len() + 12 || &bytes[..8] != MAGIC {
+            return Err(DemError::Checkpoint("not a micromorph checkpoint (bad magic bytes)".into()));
+        }
+        let (body, tail) = bytes.split_at(bytes.len() - 8);
+        let stored = u64::from_le_bytes(tail.try_into().unwrap_or_default());
+        if fnv1a(body) != stored {
+            return Err(DemError::Checkpoint("checksum mismatch: the file is truncated or corrupted".into()));
+        }
+        let mut r = R { b: body, at: 8 };
+        let version = r.u32()?;
+        if version != FORMAT_VERSION {
+            return Err(DemError::Checkpoint(format!(
+                "format version {version}; this build reads version {FORMAT_VERSION}"
+            )));
+        }
+        let hash = r.u64()?;
+        if hash != config_hash(&config) {
+            return Err(DemError::Checkpoint(
+                "written with another engine configuration (dt, materials, damping, ...): resume with the run's own config.toml".into(),
+            ));
+        }
+        let step = r.u64()?;
+        let time = r.f64()?;
+        let rng = r.u64()?;
+        let n = r.count("grain")?;
+        let mut grains = Grains::default();
+        for _ in 0..n {
+            let id = r.u64()?;
+            let axes = r.v3()?;
+            let material = r.u64()? as usize;
+            let position = r.v3()?;
+            let orientation = r.q()?;
+            let velocity = r.v3()?;
+            let angular_momentum_world = r.v3()?;
+            let angular_velocity = r.v3()?;
+            let mass = r.f64()?;
+            let inertia = r.v3()?;
+            let flags = r.u32()?;
+            let acceleration = r.v3()?;
+            let torque = r.v3()?;
+            let mut b = RigidBody::new(position, DQuat::IDENTITY, mass, inertia, BodyFlags { rotation: flags & 1 != 0, gravity: flags & 2 != 0 });
+            b.orientation = orientation; // bit-exact, no renormalisation
+            b.velocity = velocity;
+            b.angular_momentum_world = angular_momentum_world;
+            b.angular_velocity = angular_velocity;
+            b.acceleration = acceleration;
+            b.torque = torque;
+            grains.push(id, axes, material, b);
+        }
+        let nw = r.count("wall")?;
+        let mut walls = Vec::with_capacity(nw);
+        for _ in 0..nw {
+            let (p, nrm, m) = (r.v3()?, r.v3()?, r.u64()? as usize);
+            let plane = Plane::new(p, nrm).map_err(|e| DemError::Checkpoint(format!("wall: {e}")))?;
+            walls.push(Wall { plane, material: m });
+        }
+        let nb = r.count("body")?;
+        let mut bodies = Vec::with_capacity(nb);
+        for _ in 0..nb {
+            bodies.push(KinematicBody {
+                semi_axes: r.v3()?,
+                position: r.v3()?,
+                orientation: r.q()?,
+                velocity: r.v3()?,
+                material: r.u64()? as usize,
+            });
+        }
+        let skin = r.f64()?;
+        let builds = r.u64()?;
+        let np = r.count("pair")?;
+        let mut pairs = Vec::with_capacity(np);
+        for _ in 0..np {
+            pairs.push((r.u32()?, r.u32()?));
+        }
+        let nr = r.count("reference")?;
+        let mut reference = Vec::with_capacity(nr);
+        for _ in 0..nr {
+            reference.push(r.v3()?);
+        }
+        let nh = r.count("history")?;
+        let mut pair_hist = Vec::with_capacity(nh);
+        for _ in 0..nh {
+            pair_hist.push(r.hist()?);
+        }
+        let ne = r.count("history")?;
+        let mut ext_hist = Vec::with_capacity(ne);
+        for _ in 0..ne {
+            ext_hist.push(r.hist()?);
+        }
+        let mut e = [0.0; 7];
+        for x in &mut e {
+            *x = r.f64()?;
+        }
+        let mut s = [0u64; 4];
+        for x in &mut s {
+            *x = r.u64()?;
+        }
+        let max_it = r.u32()?;
+        if r.at != body.len() {
+            return Err(DemError::Checkpoint(format!("{} unexpected trailing bytes", body.len() - r.at)));
+        }
+        let mut sim = Simulation::new(config, grains, walls, bodies, 0)?;
+        sim.step = step;
+        sim.time = time;
+        sim.rng.state = rng;
+        sim.restore_contacts(VerletList::restore(skin, pairs, reference, builds), pair_hist, ext_hist)?;
+        sim.energy = EnergyLedger {
+            kinetic: e[0],
+            rotational: e[1],
+            elastic: e[2],
+            gravitational: e[3],
+            dissipated: e[4],
+            work_by_bodies: e[5],
+            dissipated_pending: e[6],
+        };
+        sim.stats = crate::SolverStats { solves: s[0], separated: s[1], not_converged: s[2], iterations: s[3], max_iterations: max_it };
+        Ok(sim)
+    }
+
+    /// Reads a checkpoint file (see [`Simulation::from_checkpoint`]).
+    pub fn read_checkpoint(config: EngineConfig, path: &std::path::Path) -> Result<Self, DemError> {
+        let bytes = std::fs::read(path).map_err(|e| DemError::Checkpoint(format!("cannot read {}: {e}", path.display())))?;
+        Self::from_checkpoint(config, &bytes)
+    }
+}

@@ -1,0 +1,62 @@
+//! Energy account and contact-solver statistics of a run.
+
+use micromorph_geometry::ContactStatus;
+
+/// Energies (J) at the last force evaluation, and cumulative losses and work.
+///
+/// Balance: `kinetic + rotational + elastic + gravitational + dissipated − work_by_bodies` is
+/// constant up to the integrator's O(Δt²) error.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EnergyLedger {
+    /// Translational kinetic energy at the full step (J).
+    pub kinetic: f64,
+    /// Rotational kinetic energy (J).
+    pub rotational: f64,
+    /// Elastic energy stored in the contacts (J).
+    pub elastic: f64,
+    /// Gravitational potential `−Σ m g·x` (J).
+    pub gravitational: f64,
+    /// Cumulative dissipation: dashpots, Coulomb slip, background damping (J).
+    pub dissipated: f64,
+    /// Cumulative work done on the grains by kinematic bodies (J).
+    pub work_by_bodies: f64,
+    /// Background-damping loss of the current step (J), already in `dissipated`.
+    pub dissipated_pending: f64,
+}
+
+impl EnergyLedger {
+    /// `kinetic + rotational + elastic + gravitational + dissipated − work_by_bodies` (J).
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.rotational + self.elastic + self.gravitational + self.dissipated
+            - self.work_by_bodies
+    }
+}
+
+/// Contact-geometry solver statistics over all narrow-phase solves of a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SolverStats {
+    /// Solves.
+    pub solves: u64,
+    /// Rejected early by a separating direction.
+    pub separated: u64,
+    /// Solves that hit the iteration cap (reported, never silently dropped).
+    pub not_converged: u64,
+    /// Total Newton iterations.
+    pub iterations: u64,
+    /// Largest iteration count of one solve.
+    pub max_iterations: u32,
+}
+
+impl SolverStats {
+    /// Counts one solve.
+    pub fn add(&mut self, status: ContactStatus, iterations: u32) {
+        self.solves += 1;
+        self.iterations += u64::from(iterations);
+        self.max_iterations = self.max_iterations.max(iterations);
+        match status {
+            ContactStatus::Separated => self.separated += 1,
+            ContactStatus::NotConverged => self.not_converged += 1,
+            _ => {}
+        }
+    }
+}

@@ -1,0 +1,58 @@
+//! The micromorph DEM engine.
+//!
+//! [`Simulation`] holds the grains (a structure-of-arrays store with stable ids), plane walls,
+//! kinematic bodies of prescribed motion (the pile), the persistent contacts with their
+//! tangential history, and advances them by the step of DESIGN §2:
+//!
+//! 1. prescribed bodies move;
+//! 2. the Verlet list ([`micromorph_broadphase`]) is rebuilt when a grain has moved more than
+//!    skin/2, histories carried across by a sorted merge;
+//! 3. narrow phase in parallel over candidate pairs: common-normal geometry warm-started from the
+//!    stored normal, then the contact law (each pair owns its history slot);
+//! 4. in parallel over grains: walls and kinematic bodies, then the gather of pair forces through a
+//!    CSR adjacency in a fixed order — no atomics, no per-thread buffers, so results are
+//!    **bitwise identical for any number of threads**;
+//! 5. a watchdog (overlap / minor semi-axis, non-finite state) that stops the run with a
+//!    diagnosis before anything moves;
+//! 6. leapfrog integration with background damping; energies and solver statistics.
+//!
+//! ```
+//! use glam::{DQuat, DVec3};
+//! use micromorph_contact::{Law, Material};
+//! use micromorph_dem::{EngineConfig, Grains, Simulation, Wall};
+//! use micromorph_geometry::{Ellipsoid, Plane, SolverOptions};
+//! use micromorph_integrator::{BodyFlags, RigidBody};
+//!
+//! let config = EngineConfig {
+//!     dt: 1e-6, gravity: DVec3::new(0.0, 0.0, -9.81), law: Law::HertzMindlin,
+//!     materials: vec![Material::new(1e8, 0.25, 2650.0).unwrap()],
+//!     friction: 0.5, wall_friction: 0.5, damping_ratio: 0.3, background_damping: 0.0,
+//!     skin: 1e-4, solver: SolverOptions::default(), max_overlap_ratio: 0.2,
+//! };
+//! let shape = Ellipsoid::new(DVec3::new(0.0, 0.0, 1.21e-3), DQuat::IDENTITY,
+//!                            DVec3::new(2e-3, 1.6e-3, 1.2e-3)).unwrap();
+//! let mut grains = Grains::default();
+//! grains.push(0, shape.semi_axes(), 0, RigidBody::new(shape.center(), shape.orientation(),
+//!     shape.mass(2650.0), shape.principal_inertia(2650.0), BodyFlags::default()));
+//! let floor = Wall { plane: Plane::new(DVec3::ZERO, DVec3::Z).unwrap(), material: 0 };
+//! let mut sim = Simulation::new(config, grains, vec![floor], vec![], 1).unwrap();
+//! for _ in 0..3000 {
+//!     sim.step().unwrap();
+//! }
+//! assert!(!sim.contacts().is_empty()); // it has landed on the floor
+//! ```
+#![forbid(unsafe_code)]
+
+mod bed;
+mod checkpoint;
+mod config;
+mod energy;
+pub mod rng;
+mod sim;
+pub mod vtk;
+
+pub use bed::{BedSpec, Gradation, SettleReport, lattice_bed, settle};
+pub use checkpoint::{FORMAT_VERSION, config_hash, fnv1a};
+pub use config::{DemError, EngineConfig, KinematicBody, Wall};
+pub use energy::{EnergyLedger, SolverStats};
+pub use sim::{ContactRecord, Grains, MAX_KINEMATIC, Partner, Simulation};

@@ -1,0 +1,585 @@
+//! The simulation: particle store, contacts with history, and the step of DESIGN §2.
+
+use glam::DVec3;
+use micromorph_broadphase::VerletList;
+use micromorph_contact::{
+    BodyMotion, ContactHistory, PairParameters, RelativeMotion, effective_mass, evaluate, torques,
+};
+use micromorph_geometry::{ContactStatus, Ellipsoid, ellipsoid_ellipsoid, ellipsoid_plane};
+use micromorph_integrator::RigidBody;
+use rayon::prelude::*;
+
+use crate::config::{DemError, EngineConfig, KinematicBody, Wall};
+use crate::energy::{EnergyLedger, SolverStats};
+use crate::rng::Rng;
+
+/// Most kinematic bodies a scene may have (their forces are reduced in fixed-size arrays).
+pub const MAX_KINEMATIC: usize = 4;
+
+/// The particle store (structure of arrays, stable ids).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Grains {
+    /// Stable ids.
+    pub id: Vec<u64>,
+    /// Semi-axes along body x, y, z (m).
+    pub semi_axes: Vec<DVec3>,
+    /// Material index.
+    pub material: Vec<usize>,
+    /// Dynamic state.
+    pub body: Vec<RigidBody>,
+}
+
+impl Grains {
+    /// Number of grains.
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+    /// True when there are no grains.
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+    /// Adds a grain.
+    pub fn push(&mut self, id: u64, semi_axes: DVec3, material: usize, body: RigidBody) {
+        self.id.push(id);
+        self.semi_axes.push(semi_axes);
+        self.material.push(material);
+        self.body.push(body);
+    }
+}
+
+/// The partner of a grain in a contact.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Partner {
+    /// Another grain (index into the store).
+    Grain(u32),
+    /// A wall (index).
+    Wall(u16),
+    /// A kinematic body (index).
+    Body(u16),
+}
+
+/// One active contact of the last step (what homogenization, output and energy read).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactRecord {
+    /// Grain index (body 1 of the contact).
+    pub grain: u32,
+    /// Partner (body 2).
+    pub partner: Partner,
+    /// Contact point (m).
+    pub point: DVec3,
+    /// Surface point on the grain (m).
+    pub point_grain: DVec3,
+    /// Surface point on the partner (m).
+    pub point_partner: DVec3,
+    /// Normal from the grain to the partner.
+    pub normal: DVec3,
+    /// Force on the grain from the partner (N).
+    pub force: DVec3,
+    /// Overlap (m).
+    pub depth: f64,
+}
+
+/// Result of one pair in the narrow phase.
+#[derive(Clone, Copy, Debug, Default)]
+struct PairResult {
+    force2: DVec3,
+    torque1: DVec3,
+    torque2: DVec3,
+    elastic: f64,
+    dissipated: f64,
+    depth_ratio: f64,
+    record: Option<ContactRecord>,
+    status: Option<(ContactStatus, u32)>,
+}
+
+/// Per-grain sums of the step.
+#[derive(Clone, Copy, Debug, Default)]
+struct GrainSums {
+    force: DVec3,
+    torque: DVec3,
+    elastic: f64,
+    dissipated: f64,
+    power: f64,
+    contact_force_sum: f64,
+    body_force: [DVec3; MAX_KINEMATIC],
+    depth_ratio: f64,
+}
+
+/// A DEM simulation of ellipsoidal grains.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    /// Settings.
+    pub config: EngineConfig,
+    /// The grains.
+    pub grains: Grains,
+    /// Plane walls.
+    pub walls: Vec<Wall>,
+    /// Kinematic bodies (the pile).
+    pub bodies: Vec<KinematicBody>,
+    /// Steps taken.
+    pub step: u64,
+    /// Time (s).
+    pub time: f64,
+    /// Energy account.
+    pub energy: EnergyLedger,
+    /// Contact-solver statistics.
+    pub stats: SolverStats,
+    /// The seeded generator (state saved in checkpoints).
+    pub rng: Rng,
+    pub(crate) verlet: VerletList,
+    pub(crate) pair_hist: Vec<ContactHistory>,
+    /// Wall then body histories, `walls.len() + bodies.len()` per grain.
+    pub(crate) ext_hist: Vec<ContactHistory>,
+    adjacency_start: Vec<u32>,
+    adjacency: Vec<u32>,
+    records: Vec<ContactRecord>,
+    body_forces: Vec<DVec3>,
+    unbalanced: f64,
+}
+
+impl Simulation {
+    /// A simulation of `grains` between `walls` with kinematic `bodies`, seeded by `seed`.
+    /// Validates the settings and the bodies; the error names the key and the value.
+    pub fn new(
+        config: EngineConfig,
+        grains: Grains,
+        walls: Vec<Wall>,
+        bodies: Vec<KinematicBody>,
+        seed: u64,
+    ) -> Result<Self, DemError> {
+        config.validate()?;
+        let nm = config.materials.len();
+        for (i, m) in grains.material.iter().enumerate() {
+            if *m >= nm {
+                return Err(DemError::Invalid(format!("grain {} material = {m}: only {nm} materials", grains.id[i])));
+            }
+        }
+        for (i, w) in walls.iter().enumerate() {
+            if w.material >= nm {
+                return Err(DemError::Invalid(format!("walls[{i}].material = {}: only {nm} materials", w.material)));
+            }
+        }
+        if bodies.len() > MAX_KINEMATIC {
+            return Err(DemError::Invalid(format!(
+                "kinematic bodies: {} given, at most {MAX_KINEMATIC} allowed",
+                bodies.len()
+            )));
+        }
+        for (i, (x, a)) in grains.body.iter().map(|b| b.position).zip(&grains.semi_axes).enumerate() {
+            if !x.is_finite() || !a.is_finite() || a.min_element() <= 0.0 {
+                return Err(DemError::Invalid(format!(
+                    "grain {}: position {:?}, semi_axes {:?}: need finite values and positive semi-axes",
+                    grains.id[i],
+                    x.to_array(),
+                    a.to_array()
+                )));
+            }
+            for (k, w) in walls.iter().enumerate() {
+                if (x - w.plane.point()).dot(w.plane.normal()) < 0.0 {
+                    return Err(DemError::Invalid(format!(
+                        "grain {} at {:?} lies behind walls[{k}] (point {:?}, normal {:?})",
+                        grains.id[i],
+                        x.to_array(),
+                        w.plane.point().to_array(),
+                        w.plane.normal().to_array()
+                    )));
+                }
+            }
+        }
+        let n = grains.len();
+        let ext = walls.len() + bodies.len();
+        let mut sim = Simulation {
+            verlet: VerletList::new(config.skin),
+            config,
+            grains,
+            walls,
+            bodies,
+            step: 0,
+            time: 0.0,
+            energy: EnergyLedger::default(),
+            stats: SolverStats::default(),
+            rng: Rng::new(seed),
+            pair_hist: Vec::new(),
+            ext_hist: vec![ContactHistory::default(); n * ext.max(1)],
+            adjacency_start: vec![0; n + 1],
+            adjacency: Vec::new(),
+            records: Vec::new(),
+            body_forces: Vec::new(),
+            unbalanced: 0.0,
+        };
+        sim.body_forces = vec![DVec3::ZERO; sim.bodies.len()];
+        Ok(sim)
+    }
+
+    /// Contacts active in the last step.
+    pub fn contacts(&self) -> &[ContactRecord] {
+        &self.records
+    }
+
+    /// Forces on the kinematic bodies in the last step (N).
+    pub fn body_forces(&self) -> &[DVec3] {
+        &self.body_forces
+    }
+
+    /// Unbalanced-force ratio of the last step: mean |net force| over mean |contact force|.
+    pub fn unbalanced_force_ratio(&self) -> f64 {
+        self.unbalanced
+    }
+
+    /// Number of Verlet-list builds so far.
+    pub fn rebuilds(&self) -> u64 {
+        self.verlet.builds()
+    }
+
+    fn pair_parameters(&self, m1: usize, m2: usize, friction: f64) -> PairParameters {
+        let mats = &self.config.materials;
+        PairParameters::new(&mats[m1], &mats[m2], friction, self.config.damping_ratio)
+    }
+
+    /// Rebuilds the candidate pairs and carries every history across by a sorted merge.
+    fn rebuild(&mut self, positions: &[DVec3]) {
+        let radii: Vec<f64> = self.grains.semi_axes.iter().map(|a| a.max_element()).collect();
+        let old_pairs = self.verlet.pairs().to_vec();
+        let old_hist = std::mem::take(&mut self.pair_hist);
+        self.verlet.build(positions, &radii);
+        let pairs = self.verlet.pairs();
+        let mut hist = vec![ContactHistory::default(); pairs.len()];
+        let mut k = 0;
+        for (p, h) in pairs.iter().zip(hist.iter_mut()) {
+            while k < old_pairs.len() && old_pairs[k] < *p {
+                k += 1;
+            }
+            if k < old_pairs.len() && old_pairs[k] == *p {
+                *h = old_hist[k];
+            }
+        }
+        self.pair_hist = hist;
+        self.build_adjacency();
+    }
+
+    /// CSR adjacency: the pairs of each grain in pair order; bit 31 marks "grain is j".
+    fn build_adjacency(&mut self) {
+        let pairs = self.verlet.pairs();
+        let n = self.grains.len();
+        let mut count = vec![0u32; n + 1];
+        for &(i, j) in pairs {
+            count[i as usize + 1] += 1;
+            count[j as usize + 1] += 1;
+        }
+        for g in 0..n {
+            count[g + 1] += count[g];
+        }
+        let mut fill = count.clone();
+        let mut adj = vec![0u32; pairs.len() * 2];
+        for (k, &(i, j)) in pairs.iter().enumerate() {
+            adj[fill[i as usize] as usize] = k as u32;
+            fill[i as usize] += 1;
+            adj[fill[j as usize] as usize] = k as u32 | 1 << 31;
+            fill[j as usize] += 1;
+        }
+        self.adjacency_start = count;
+        self.adjacency = adj;
+    }
+
+    /// Advances one step (DESIGN §2). On an instability (an overlap beyond the watchdog limit
+    /// or a non-finite state) it stops before integrating and returns the diagnosis; the state
+    /// is then the last finite one, ready to be checkpointed.
+    pub fn step(&mut self) -> Result<(), DemError> {
+        let dt = self.config.dt;
+        let first = self.step == 0;
+        // Time since the last force evaluation: 0 at the very first one (pre-existing contacts
+        // start with unloaded springs).
+        let elapsed = if first { 0.0 } else { dt };
+        let n = self.grains.len();
+
+        // 1. Kinematics of prescribed bodies.
+        if !first {
+            for b in &mut self.bodies {
+                b.position += b.velocity * dt;
+            }
+        }
+        // 2. Shapes of this step.
+        let shapes: Vec<Ellipsoid> = self
+            .grains
+            .body
+            .par_iter()
+            .zip(&self.grains.semi_axes)
+            .map(|(b, a)| Ellipsoid::new(b.position, b.orientation, *a))
+            .collect::<Result<_, _>>()
+            .map_err(|e| self.unstable(format!("a grain state is not finite: {e}")))?;
+        let positions: Vec<DVec3> = self.grains.body.iter().map(|b| b.position).collect();
+        if self.verlet.needs_rebuild(&positions) {
+            self.rebuild(&positions);
+        }
+
+        // 3. Narrow phase over candidate pairs, each with its own history slot.
+        let cfg = &self.config;
+        let grains = &self.grains;
+        let motions: Vec<BodyMotion> = grains
+            .body
+            .par_iter()
+            .map(|b| BodyMotion {
+                centre: b.position,
+                velocity_half: b.velocity,
+                angular_velocity_half: b.angular_velocity,
+                velocity: b.velocity_now(dt),
+                angular_velocity: b.angular_velocity_now(dt),
+            })
+            .collect();
+        let nm = cfg.materials.len();
+        let grain_params: Vec<PairParameters> = (0..nm * nm)
+            .map(|k| self.pair_parameters(k / nm, k % nm, cfg.friction))
+            .collect();
+        let pairs = self.verlet.pairs();
+        let results: Vec<PairResult> = pairs
+            .par_iter()
+            .zip(self.pair_hist.par_iter_mut())
+            .map(|(&(i, j), h)| {
+                let (i, j) = (i as usize, j as usize);
+                let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
+                let geom = ellipsoid_ellipsoid(&shapes[i], &shapes[j], warm, &cfg.solver);
+                let status = Some((geom.status, geom.iterations));
+                if !geom.overlaps() {
+                    *h = ContactHistory::default();
+                    return PairResult { status, ..Default::default() };
+                }
+                let params = &grain_params[grains.material[i] * nm + grains.material[j]];
+                let rel = RelativeMotion::new(geom.point, geom.normal, h, &motions[i], &motions[j], elapsed);
+                let m = effective_mass(grains.body[i].mass, grains.body[j].mass);
+                let r = evaluate(cfg.law, params, &geom, &rel, m, h, elapsed.max(f64::MIN_POSITIVE));
+                let (t1, t2) = torques(geom.point, motions[i].centre, motions[j].centre, r.force);
+                let ell = shapes[i].min_semi_axis().min(shapes[j].min_semi_axis());
+                PairResult {
+                    force2: r.force,
+                    torque1: t1,
+                    torque2: t2,
+                    elastic: r.elastic_energy,
+                    dissipated: r.dissipated,
+                    depth_ratio: geom.depth / ell,
+                    record: Some(ContactRecord {
+                        grain: i as u32,
+                        partner: Partner::Grain(j as u32),
+                        point: geom.point,
+                        point_grain: geom.point1,
+                        point_partner: geom.point2,
+                        normal: geom.normal,
+                        force: -r.force,
+                        depth: geom.depth,
+                    }),
+                    status,
+                }
+            })
+            .collect();
+
+        // 4. Per grain: walls and kinematic bodies, then the gather of pair forces in CSR order.
+        let ext = self.walls.len() + self.bodies.len();
+        let chunk = ext.max(1);
+        let walls = &self.walls;
+        let bodies = &self.bodies;
+        let body_shapes: Vec<Ellipsoid> = bodies
+            .iter()
+            .map(|b| Ellipsoid::new(b.position, b.orientation, b.semi_axes))
+            .collect::<Result<_, _>>()
+            .map_err(|e| DemError::Invalid(format!("kinematic body: {e}")))?;
+        let wall_params: Vec<PairParameters> = (0..nm * nm)
+            .map(|k| self.pair_parameters(k / nm, k % nm, cfg.wall_friction))
+            .collect();
+        let start = &self.adjacency_start;
+        let adjacency = &self.adjacency;
+        let skin = cfg.skin;
+        let ext_out: Vec<(GrainSums, Vec<ContactRecord>)> = (0..n)
+            .into_par_iter()
+            .zip(self.ext_hist.par_chunks_mut(chunk))
+            .map(|(g, hist)| {
+                let mut s = GrainSums::default();
+                let mut recs = Vec::new();
+                let shape = &shapes[g];
+                let me = &motions[g];
+                let mass = grains.body[g].mass;
+                let mut apply = |geom: micromorph_geometry::ContactGeometry,
+                                 other: BodyMotion,
+                                 params: &PairParameters,
+                                 h: &mut ContactHistory,
+                                 partner: Partner,
+                                 s: &mut GrainSums| {
+                    if !geom.overlaps() {
+                        *h = ContactHistory::default();
+                        return None;
+                    }
+                    let rel = RelativeMotion::new(geom.point, geom.normal, h, me, &other, elapsed);
+                    let r = evaluate(cfg.law, params, &geom, &rel, mass, h, elapsed.max(f64::MIN_POSITIVE));
+                    let f = -r.force;
+                    s.force += f;
+                    s.torque += (geom.point - me.centre).cross(f);
+                    s.elastic += r.elastic_energy;
+                    s.dissipated += r.dissipated;
+                    s.contact_force_sum += f.length();
+                    s.depth_ratio = s.depth_ratio.max(geom.depth / shape.min_semi_axis());
+                    recs.push(ContactRecord {
+                        grain: g as u32,
+                        partner,
+                        point: geom.point,
+                        point_grain: geom.point1,
+                        point_partner: geom.point2,
+                        normal: geom.normal,
+                        force: f,
+                        depth: geom.depth,
+                    });
+                    Some(r.force)
+                };
+                for (w, wall) in walls.iter().enumerate() {
+                    let geom = ellipsoid_plane(shape, &wall.plane);
+                    let params = &wall_params[grains.material[g] * nm + wall.material];
+                    let still = BodyMotion::steady(geom.point2, DVec3::ZERO, DVec3::ZERO);
+                    apply(geom, still, params, &mut hist[w], Partner::Wall(w as u16), &mut s);
+                }
+                for (b, body) in bodies.iter().enumerate() {
+                    let h = &mut hist[walls.len() + b];
+                    let reach = shape.bounding_radius() + body_shapes[b].bounding_radius() + skin;
+                    if shape.center().distance_squared(body.position) > reach * reach {
+                        *h = ContactHistory::default();
+                        continue;
+                    }
+                    let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
+                    let geom = ellipsoid_ellipsoid(shape, &body_shapes[b], warm, &cfg.solver);
+                    let params = &wall_params[grains.material[g] * nm + body.material];
+                    let moving = BodyMotion::steady(body.position, body.velocity, DVec3::ZERO);
+                    if let Some(on_body) = apply(geom, moving, params, h, Partner::Body(b as u16), &mut s) {
+                        s.body_force[b] = on_body;
+                        s.power += (-on_body).dot(body.velocity);
+                    }
+                }
+                // Gather pair forces in the fixed CSR order.
+                for &e in &adjacency[start[g] as usize..start[g + 1] as usize] {
+                    let k = (e & !(1 << 31)) as usize;
+                    let r = &results[k];
+                    let (f, t) = if e & (1 << 31) != 0 { (r.force2, r.torque2) } else { (-r.force2, r.torque1) };
+                    s.force += f;
+                    s.torque += t;
+                    s.contact_force_sum += f.length();
+                }
+                (s, recs)
+            })
+            .collect();
+
+        // 5. Watchdog, before anything moves.
+        let mut worst = (0.0f64, String::new());
+        for (k, r) in results.iter().enumerate() {
+            if r.depth_ratio > worst.0 {
+                let (i, j) = pairs[k];
+                worst = (r.depth_ratio, format!("grains {} and {}", grains.id[i as usize], grains.id[j as usize]));
+            }
+        }
+        for (g, (s, _)) in ext_out.iter().enumerate() {
+            if s.depth_ratio > worst.0 {
+                worst = (s.depth_ratio, format!("grain {} against a wall or body", grains.id[g]));
+            }
+            if !(s.force.is_finite() && s.torque.is_finite()) {
+                return Err(self.unstable(format!("grain {}: non-finite force {:?}", grains.id[g], s.force.to_array())));
+            }
+        }
+        if worst.0 > cfg.max_overlap_ratio {
+            return Err(self.unstable(format!(
+                "{}: overlap = {:.3} × minor semi-axis (limit {}): Δt = {:e} s is too large for these impacts",
+                worst.1, worst.0, cfg.max_overlap_ratio, dt
+            )));
+        }
+
+        // 6. Records, statistics, energies of the contacts.
+        self.records.clear();
+        let mut elastic = 0.0;
+        let mut dissipated = 0.0;
+        for r in &results {
+            if let Some((status, it)) = r.status {
+                self.stats.add(status, it);
+            }
+            if let Some(rec) = r.record {
+                self.records.push(rec);
+            }
+            elastic += r.elastic;
+            dissipated += r.dissipated;
+        }
+        let mut power = 0.0;
+        let mut body_forces = vec![DVec3::ZERO; bodies.len()];
+        let (mut net, mut contact) = (0.0, 0.0);
+        for (s, recs) in &ext_out {
+            elastic += s.elastic;
+            dissipated += s.dissipated;
+            power += s.power;
+            for (b, f) in body_forces.iter_mut().enumerate() {
+                *f += s.body_force[b];
+            }
+            net += s.force.length();
+            contact += s.contact_force_sum;
+            self.records.extend_from_slice(recs);
+        }
+        self.body_forces = body_forces;
+        self.unbalanced = if contact > 0.0 { net / contact } else { 0.0 };
+
+        // 7. Integrate (first step: shift to the leapfrog half step).
+        let gravity = cfg.gravity;
+        let alpha = cfg.background_damping;
+        let damping_loss: Vec<(f64, f64, f64, f64)> = self
+            .grains
+            .body
+            .par_iter_mut()
+            .zip(ext_out.par_iter())
+            .map(|(b, (s, _))| {
+                if first {
+                    b.start_half_step(s.force, s.torque, gravity, dt);
+                }
+                let (v0, l0) = (b.velocity, b.angular_momentum_world);
+                b.step(s.force, s.torque, gravity, dt, alpha);
+                // Full-step velocity at n = mean of the half steps around it.
+                let v = 0.5 * (v0 + b.velocity);
+                let l = 0.5 * (l0 + b.angular_momentum_world);
+                let w = if b.flags.rotation { b.inverse_inertia_world() * l } else { DVec3::ZERO };
+                let kinetic = 0.5 * b.mass * v.length_squared();
+                let rotational = 0.5 * w.dot(l);
+                let loss = alpha * dt * (b.mass * v.length_squared() + w.dot(l));
+                let height = -b.mass * gravity.dot(b.position - b.velocity * dt);
+                (kinetic, rotational, loss, height)
+            })
+            .collect();
+        let mut e = self.energy;
+        e.kinetic = damping_loss.iter().map(|x| x.0).sum();
+        e.rotational = damping_loss.iter().map(|x| x.1).sum();
+        e.gravitational = damping_loss.iter().map(|x| x.3).sum();
+        e.elastic = elastic;
+        // Losses of the step before this force evaluation belong to the interval just ended;
+        // background damping acts over the coming step.
+        e.dissipated += dissipated;
+        e.work_by_bodies += power * elapsed;
+        self.energy = e;
+        self.energy.dissipated_pending = damping_loss.iter().map(|x| x.2).sum();
+        self.energy.dissipated += self.energy.dissipated_pending;
+        self.step += 1;
+        self.time += dt;
+        Ok(())
+    }
+
+    /// Installs a saved Verlet list and histories (checkpoint restore); rebuilds the adjacency.
+    pub(crate) fn restore_contacts(
+        &mut self,
+        verlet: VerletList,
+        pair_hist: Vec<ContactHistory>,
+        ext_hist: Vec<ContactHistory>,
+    ) -> Result<(), DemError> {
+        if pair_hist.len() != verlet.pairs().len() || ext_hist.len() != self.ext_hist.len() {
+            return Err(DemError::Checkpoint("contact histories do not match the pair list".into()));
+        }
+        self.verlet = verlet;
+        self.pair_hist = pair_hist;
+        self.ext_hist = ext_hist;
+        self.build_adjacency();
+        Ok(())
+    }
+
+    fn unstable(&self, diagnosis: String) -> DemError {
+        DemError::Unstable {
+            step: self.step,
+            time: self.time,
+            diagnosis,
+        }
+    }
+}
