@@ -29,6 +29,7 @@ fn contacts() -> Vec<(ContactGeometry, ContactHistory)> {
                     tangential: t,
                     normal: g.normal,
                     point: g.point,
+                    stiffness: 0.0,
                 },
             )
         })

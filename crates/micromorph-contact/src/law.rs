@@ -30,6 +30,8 @@ pub struct ContactHistory {
     /// The contact point of the last evaluation (m); with the current one it gives the
     /// mid-step lever arms of the tangential increment.
     pub point: DVec3,
+    /// Tangential stiffness `kₜ` of the last evaluation (N/m), for the energy account.
+    pub stiffness: f64,
 }
 
 /// The motion of one body as a contact law needs it (SI units, world frame). Leapfrog keeps
@@ -140,7 +142,10 @@ pub struct ContactResponse {
     /// Elastic energy stored in the contact (J): normal `(2/5)Fₙδ` (Hertz) or `½kₙδ²`, plus
     /// tangential `½kₜ|ξ|²`.
     pub elastic_energy: f64,
-    /// Energy dissipated this step (J): dashpot `F_d δ̇ Δt` plus Coulomb slip `μFₙ |Δslip|`.
+    /// Energy dissipated this step (J): dashpot `F_d δ̇ Δt`, Coulomb slip `μFₙ |Δslip|`, minus
+    /// the energy `½(kₜ − kₜ,old)|ξ|²` the spring gains when its stiffness changes under a
+    /// stored displacement (the incremental Mindlin spring is not conservative; counting this
+    /// here keeps the energy account closed).
     pub dissipated: f64,
 }
 
@@ -239,6 +244,9 @@ pub fn evaluate(
 
     // Tangential: transport, increment, Coulomb cap.
     let mut xi = transport(history, n, motion.spin * dt);
+    // The incremental spring is not conservative when kₜ changes under a stored ξ: the energy
+    // it gains that way is counted (negatively) in the dissipation, keeping the account closed.
+    let restiffen = 0.5 * (kt - history.stiffness) * xi.length_squared();
     let vt = motion.step_velocity - n * motion.step_velocity.dot(n);
     // A contact that formed during this step has existed for about δ/δ̇, not a whole step:
     // crediting a full Δt of sliding would leave an O(Δt) error in the spring for the whole
@@ -265,12 +273,13 @@ pub fn evaluate(
     history.tangential = xi;
     history.normal = n;
     history.point = geometry.point;
+    history.stiffness = kt;
     ContactResponse {
         force: n * normal_force + ft,
         normal_force,
         tangential_force: ft,
         sliding,
         elastic_energy: normal_energy + 0.5 * kt * xi.length_squared(),
-        dissipated: damping_applied * approach * dt + slip_loss,
+        dissipated: damping_applied * approach * dt + slip_loss - restiffen,
     }
 }

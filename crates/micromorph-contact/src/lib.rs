@@ -8,7 +8,8 @@
 //!   `2ζ√(m* kₙ)` with the tangent stiffness `kₙ = 2E*√(R*δ)`, Mindlin tangential spring
 //!   `kₜ = 8G*√(R*δ)` whose stored displacement is carried into the current tangent plane every
 //!   step, Coulomb cap `μFₙ` with the spring rescaled on slip; the normal force is never
-//!   attractive.
+//!   attractive. (No tangential dashpot, as in the authors' code: sticking contacts ring until
+//!   background damping or slip removes the energy.)
 //! * [`Law::Linear`]: spring–dashpot with Coulomb friction, for comparison.
 //! * [`restitution`]: the coefficient of restitution of the damped Hertz law as a function of
 //!   `ζ` (and back), from the law's dimensionless equation of motion.

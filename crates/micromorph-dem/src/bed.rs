@@ -5,7 +5,35 @@ use glam::DVec3;
 use micromorph_geometry::Ellipsoid;
 use micromorph_integrator::{BodyFlags, RigidBody};
 
-use crate::{DemError, Grains, Simulation, rng::Rng};
+use micromorph_geometry::Plane;
+
+use crate::{DemError, Grains, Simulation, Wall, rng::Rng};
+
+/// The five walls of an open-top box `[min, max]` (floor and four sides; normals inward).
+pub fn open_box(min: DVec3, max: DVec3, material: usize) -> Result<Vec<Wall>, DemError> {
+    let size = max - min;
+    if !(size.min_element() > 0.0) || !size.is_finite() {
+        return Err(DemError::Invalid(format!(
+            "container min = {:?}, max = {:?}: need finite corners with max > min on every axis",
+            min.to_array(),
+            max.to_array()
+        )));
+    }
+    let planes = [
+        (min, DVec3::Z),
+        (min, DVec3::X),
+        (max, DVec3::NEG_X),
+        (min, DVec3::Y),
+        (max, DVec3::NEG_Y),
+    ];
+    Ok(planes
+        .into_iter()
+        .map(|(p, n)| Wall {
+            plane: Plane::new(p, n).expect("unit axis normal"),
+            material,
+        })
+        .collect())
+}
 
 /// A discrete gradation of semi-axes `a` (m) with number fractions; `b = ratio_b·a`,
 /// `c = ratio_c·a`.
@@ -31,8 +59,14 @@ impl Gradation {
                 self.fraction.len()
             )));
         }
-        if let Some(a) = self.semi_axis.iter().find(|a| !(**a > 0.0 && a.is_finite())) {
-            return Err(DemError::Invalid(format!("gradation.semi_axis contains {a} m: sizes must be > 0")));
+        if let Some(a) = self
+            .semi_axis
+            .iter()
+            .find(|a| !(**a > 0.0 && a.is_finite()))
+        {
+            return Err(DemError::Invalid(format!(
+                "gradation.semi_axis contains {a} m: sizes must be > 0"
+            )));
         }
         if self.fraction.iter().any(|f| !(*f >= 0.0)) || self.fraction.iter().sum::<f64>() <= 0.0 {
             return Err(DemError::Invalid(format!(
@@ -42,7 +76,9 @@ impl Gradation {
         }
         for (k, r) in [("ratio_b", self.ratio_b), ("ratio_c", self.ratio_c)] {
             if !(r > 0.0 && r <= 1.0) {
-                return Err(DemError::Invalid(format!("gradation.{k} = {r}: must lie in (0, 1]")));
+                return Err(DemError::Invalid(format!(
+                    "gradation.{k} = {r}: must lie in (0, 1]"
+                )));
             }
         }
         Ok(())
@@ -102,7 +138,9 @@ pub fn lattice_bed(spec: &BedSpec, rng: &mut Rng) -> Result<Grains, DemError> {
     }
     let amax = spec.gradation.max_semi_axis();
     let spacing = 2.1 * amax;
-    let dims: Vec<usize> = (0..3).map(|a| (size[a] / spacing).floor() as usize).collect();
+    let dims: Vec<usize> = (0..3)
+        .map(|a| (size[a] / spacing).floor() as usize)
+        .collect();
     let capacity = dims[0] * dims[1] * dims[2];
     if spec.count > capacity {
         return Err(DemError::Invalid(format!(
@@ -119,11 +157,22 @@ pub fn lattice_bed(spec: &BedSpec, rng: &mut Rng) -> Result<Grains, DemError> {
         let (i, j, l) = (k % nx, (k / nx) % ny, k / (nx * ny));
         let centre = spec.min
             + DVec3::new(i as f64 + 0.5, j as f64 + 0.5, l as f64 + 0.5) * spacing
-            + DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * (room * spec.jitter);
+            + DVec3::new(
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+            ) * (room * spec.jitter);
         let axes = spec.gradation.draw(rng);
         let q = rng.rotation();
-        let e = Ellipsoid::new(centre, q, axes).map_err(|e| DemError::Invalid(format!("bed grain {k}: {e}")))?;
-        let body = RigidBody::new(centre, e.orientation(), e.mass(spec.density), e.principal_inertia(spec.density), BodyFlags::default());
+        let e = Ellipsoid::new(centre, q, axes)
+            .map_err(|e| DemError::Invalid(format!("bed grain {k}: {e}")))?;
+        let body = RigidBody::new(
+            centre,
+            e.orientation(),
+            e.mass(spec.density),
+            e.principal_inertia(spec.density),
+            BodyFlags::default(),
+        );
         grains.push(k as u64, axes, spec.material, body);
     }
     Ok(grains)
@@ -144,7 +193,12 @@ pub struct SettleReport {
 
 /// Steps until the mean kinetic energy per grain is below `kinetic_per_grain` (J) and the
 /// unbalanced-force ratio below `unbalanced` (checked every 100 steps), or `max_steps`.
-pub fn settle(sim: &mut Simulation, max_steps: u64, kinetic_per_grain: f64, unbalanced: f64) -> Result<SettleReport, DemError> {
+pub fn settle(
+    sim: &mut Simulation,
+    max_steps: u64,
+    kinetic_per_grain: f64,
+    unbalanced: f64,
+) -> Result<SettleReport, DemError> {
     let n = sim.grains.len().max(1) as f64;
     let mut steps = 0;
     while steps < max_steps {
@@ -153,10 +207,20 @@ pub fn settle(sim: &mut Simulation, max_steps: u64, kinetic_per_grain: f64, unba
         if steps % 100 == 0 {
             let ke = (sim.energy.kinetic + sim.energy.rotational) / n;
             if ke < kinetic_per_grain && sim.unbalanced_force_ratio() < unbalanced {
-                return Ok(SettleReport { steps, kinetic_per_grain: ke, unbalanced: sim.unbalanced_force_ratio(), settled: true });
+                return Ok(SettleReport {
+                    steps,
+                    kinetic_per_grain: ke,
+                    unbalanced: sim.unbalanced_force_ratio(),
+                    settled: true,
+                });
             }
         }
     }
     let ke = (sim.energy.kinetic + sim.energy.rotational) / n;
-    Ok(SettleReport { steps, kinetic_per_grain: ke, unbalanced: sim.unbalanced_force_ratio(), settled: false })
+    Ok(SettleReport {
+        steps,
+        kinetic_per_grain: ke,
+        unbalanced: sim.unbalanced_force_ratio(),
+        settled: false,
+    })
 }

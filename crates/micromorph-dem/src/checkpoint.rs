@@ -14,7 +14,9 @@ use micromorph_contact::ContactHistory;
 use micromorph_geometry::Plane;
 use micromorph_integrator::{BodyFlags, RigidBody};
 
-use crate::{DemError, EngineConfig, Grains, KinematicBody, Simulation, Wall, energy::EnergyLedger};
+use crate::{
+    DemError, EngineConfig, Grains, KinematicBody, Simulation, Wall, energy::EnergyLedger,
+};
 
 const MAGIC: &[u8; 8] = b"MMCHKPT\0";
 /// Format version written by this build.
@@ -56,6 +58,7 @@ impl W {
         self.v3(h.tangential);
         self.v3(h.normal);
         self.v3(h.point);
+        self.f64(h.stiffness);
     }
 }
 
@@ -66,34 +69,55 @@ struct R<'a> {
 impl R<'_> {
     fn take(&mut self, n: usize) -> Result<&[u8], DemError> {
         if self.at + n > self.b.len() {
-            return Err(DemError::Checkpoint(format!("truncated: needed {n} more bytes at offset {}", self.at)));
+            return Err(DemError::Checkpoint(format!(
+                "truncated: needed {n} more bytes at offset {}",
+                self.at
+            )));
         }
         let s = &self.b[self.at..self.at + n];
         self.at += n;
         Ok(s)
     }
     fn u32(&mut self) -> Result<u32, DemError> {
-        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap_or_default()))
+        Ok(u32::from_le_bytes(
+            self.take(4)?.try_into().unwrap_or_default(),
+        ))
     }
     fn u64(&mut self) -> Result<u64, DemError> {
-        Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap_or_default()))
+        Ok(u64::from_le_bytes(
+            self.take(8)?.try_into().unwrap_or_default(),
+        ))
     }
     fn f64(&mut self) -> Result<f64, DemError> {
-        Ok(f64::from_le_bytes(self.take(8)?.try_into().unwrap_or_default()))
+        Ok(f64::from_le_bytes(
+            self.take(8)?.try_into().unwrap_or_default(),
+        ))
     }
     fn v3(&mut self) -> Result<DVec3, DemError> {
         Ok(DVec3::new(self.f64()?, self.f64()?, self.f64()?))
     }
     fn q(&mut self) -> Result<DQuat, DemError> {
-        Ok(DQuat::from_xyzw(self.f64()?, self.f64()?, self.f64()?, self.f64()?))
+        Ok(DQuat::from_xyzw(
+            self.f64()?,
+            self.f64()?,
+            self.f64()?,
+            self.f64()?,
+        ))
     }
     fn hist(&mut self) -> Result<ContactHistory, DemError> {
-        Ok(ContactHistory { tangential: self.v3()?, normal: self.v3()?, point: self.v3()? })
+        Ok(ContactHistory {
+            tangential: self.v3()?,
+            normal: self.v3()?,
+            point: self.v3()?,
+            stiffness: self.f64()?,
+        })
     }
     fn count(&mut self, what: &str) -> Result<usize, DemError> {
         let n = self.u64()? as usize;
         if n > self.b.len() {
-            return Err(DemError::Checkpoint(format!("corrupt: {what} count {n} exceeds the file size")));
+            return Err(DemError::Checkpoint(format!(
+                "corrupt: {what} count {n} exceeds the file size"
+            )));
         }
         Ok(n)
     }
@@ -157,7 +181,15 @@ impl Simulation {
         w.u64(self.ext_hist.len() as u64);
         self.ext_hist.iter().for_each(|h| w.hist(h));
         let e = &self.energy;
-        for x in [e.kinetic, e.rotational, e.elastic, e.gravitational, e.dissipated, e.work_by_bodies, e.dissipated_pending] {
+        for x in [
+            e.kinetic,
+            e.rotational,
+            e.elastic,
+            e.gravitational,
+            e.dissipated,
+            e.work_by_bodies,
+            e.dissipated_pending,
+        ] {
             w.f64(x);
         }
         let s = &self.stats;
@@ -182,12 +214,16 @@ impl Simulation {
     /// written with: its hash is checked).
     pub fn from_checkpoint(config: EngineConfig, bytes: &[u8]) -> Result<Self, DemError> {
         if bytes.len() < MAGIC.len() + 12 || &bytes[..8] != MAGIC {
-            return Err(DemError::Checkpoint("not a micromorph checkpoint (bad magic bytes)".into()));
+            return Err(DemError::Checkpoint(
+                "not a micromorph checkpoint (bad magic bytes)".into(),
+            ));
         }
         let (body, tail) = bytes.split_at(bytes.len() - 8);
         let stored = u64::from_le_bytes(tail.try_into().unwrap_or_default());
         if fnv1a(body) != stored {
-            return Err(DemError::Checkpoint("checksum mismatch: the file is truncated or corrupted".into()));
+            return Err(DemError::Checkpoint(
+                "checksum mismatch: the file is truncated or corrupted".into(),
+            ));
         }
         let mut r = R { b: body, at: 8 };
         let version = r.u32()?;
@@ -221,7 +257,16 @@ impl Simulation {
             let flags = r.u32()?;
             let acceleration = r.v3()?;
             let torque = r.v3()?;
-            let mut b = RigidBody::new(position, DQuat::IDENTITY, mass, inertia, BodyFlags { rotation: flags & 1 != 0, gravity: flags & 2 != 0 });
+            let mut b = RigidBody::new(
+                position,
+                DQuat::IDENTITY,
+                mass,
+                inertia,
+                BodyFlags {
+                    rotation: flags & 1 != 0,
+                    gravity: flags & 2 != 0,
+                },
+            );
             b.orientation = orientation; // bit-exact, no renormalisation
             b.velocity = velocity;
             b.angular_momentum_world = angular_momentum_world;
@@ -234,7 +279,8 @@ impl Simulation {
         let mut walls = Vec::with_capacity(nw);
         for _ in 0..nw {
             let (p, nrm, m) = (r.v3()?, r.v3()?, r.u64()? as usize);
-            let plane = Plane::new(p, nrm).map_err(|e| DemError::Checkpoint(format!("wall: {e}")))?;
+            let plane =
+                Plane::new(p, nrm).map_err(|e| DemError::Checkpoint(format!("wall: {e}")))?;
             walls.push(Wall { plane, material: m });
         }
         let nb = r.count("body")?;
@@ -280,13 +326,20 @@ impl Simulation {
         }
         let max_it = r.u32()?;
         if r.at != body.len() {
-            return Err(DemError::Checkpoint(format!("{} unexpected trailing bytes", body.len() - r.at)));
+            return Err(DemError::Checkpoint(format!(
+                "{} unexpected trailing bytes",
+                body.len() - r.at
+            )));
         }
         let mut sim = Simulation::new(config, grains, walls, bodies, 0)?;
         sim.step = step;
         sim.time = time;
         sim.rng.state = rng;
-        sim.restore_contacts(VerletList::restore(skin, pairs, reference, builds), pair_hist, ext_hist)?;
+        sim.restore_contacts(
+            VerletList::restore(skin, pairs, reference, builds),
+            pair_hist,
+            ext_hist,
+        )?;
         sim.energy = EnergyLedger {
             kinetic: e[0],
             rotational: e[1],
@@ -296,13 +349,20 @@ impl Simulation {
             work_by_bodies: e[5],
             dissipated_pending: e[6],
         };
-        sim.stats = crate::SolverStats { solves: s[0], separated: s[1], not_converged: s[2], iterations: s[3], max_iterations: max_it };
+        sim.stats = crate::SolverStats {
+            solves: s[0],
+            separated: s[1],
+            not_converged: s[2],
+            iterations: s[3],
+            max_iterations: max_it,
+        };
         Ok(sim)
     }
 
     /// Reads a checkpoint file (see [`Simulation::from_checkpoint`]).
     pub fn read_checkpoint(config: EngineConfig, path: &std::path::Path) -> Result<Self, DemError> {
-        let bytes = std::fs::read(path).map_err(|e| DemError::Checkpoint(format!("cannot read {}: {e}", path.display())))?;
+        let bytes = std::fs::read(path)
+            .map_err(|e| DemError::Checkpoint(format!("cannot read {}: {e}", path.display())))?;
         Self::from_checkpoint(config, &bytes)
     }
 }

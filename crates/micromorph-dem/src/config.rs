@@ -80,23 +80,36 @@ pub enum DemError {
 impl EngineConfig {
     /// Checks every setting; the error names the key.
     pub fn validate(&self) -> Result<(), DemError> {
-        let bad = |k: &str, v: String, allowed: &str| Err(DemError::Invalid(format!("{k} = {v}: {allowed}")));
+        let bad = |k: &str, v: String, allowed: &str| {
+            Err(DemError::Invalid(format!("{k} = {v}: {allowed}")))
+        };
         if !(self.dt > 0.0 && self.dt.is_finite()) {
             return bad("dt", format!("{:e} s", self.dt), "must be finite and > 0");
         }
         if !self.gravity.is_finite() {
-            return bad("gravity", format!("{:?}", self.gravity.to_array()), "must be finite");
+            return bad(
+                "gravity",
+                format!("{:?}", self.gravity.to_array()),
+                "must be finite",
+            );
         }
         if self.materials.is_empty() {
             return bad("materials", "[]".into(), "at least one material is needed");
         }
-        for (k, v) in [("friction", self.friction), ("wall_friction", self.wall_friction)] {
+        for (k, v) in [
+            ("friction", self.friction),
+            ("wall_friction", self.wall_friction),
+        ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return bad(k, v.to_string(), "must be finite and ≥ 0");
             }
         }
         if !(self.damping_ratio >= 0.0 && self.damping_ratio < 1.0) {
-            return bad("damping_ratio", self.damping_ratio.to_string(), "must lie in [0, 1)");
+            return bad(
+                "damping_ratio",
+                self.damping_ratio.to_string(),
+                "must lie in [0, 1)",
+            );
         }
         if !(self.background_damping >= 0.0 && self.background_damping * self.dt <= 2.0 + 1e-12) {
             return bad(
@@ -106,10 +119,18 @@ impl EngineConfig {
             );
         }
         if !(self.skin >= 0.0 && self.skin.is_finite()) {
-            return bad("skin", format!("{:e} m", self.skin), "must be finite and ≥ 0");
+            return bad(
+                "skin",
+                format!("{:e} m", self.skin),
+                "must be finite and ≥ 0",
+            );
         }
         if !(self.max_overlap_ratio > 0.0) {
-            return bad("max_overlap_ratio", self.max_overlap_ratio.to_string(), "must be > 0");
+            return bad(
+                "max_overlap_ratio",
+                self.max_overlap_ratio.to_string(),
+                "must be > 0",
+            );
         }
         Ok(())
     }

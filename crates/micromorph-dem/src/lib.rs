@@ -47,12 +47,14 @@ mod bed;
 mod checkpoint;
 mod config;
 mod energy;
+mod guard;
 pub mod rng;
 mod sim;
 pub mod vtk;
 
-pub use bed::{BedSpec, Gradation, SettleReport, lattice_bed, settle};
+pub use bed::{BedSpec, Gradation, SettleReport, lattice_bed, open_box, settle};
 pub use checkpoint::{FORMAT_VERSION, config_hash, fnv1a};
 pub use config::{DemError, EngineConfig, KinematicBody, Wall};
 pub use energy::{EnergyLedger, SolverStats};
+pub use guard::{StepCheck, check_time_step};
 pub use sim::{ContactRecord, Grains, MAX_KINEMATIC, Partner, Simulation};

@@ -34,7 +34,12 @@ impl Rng {
         let (u1, u2, u3) = (self.uniform(), self.uniform(), self.uniform());
         let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
         let t = std::f64::consts::TAU;
-        glam::DQuat::from_xyzw(a * (t * u2).sin(), a * (t * u2).cos(), b * (t * u3).sin(), b * (t * u3).cos())
-            .normalize()
+        glam::DQuat::from_xyzw(
+            a * (t * u2).sin(),
+            a * (t * u2).cos(),
+            b * (t * u3).sin(),
+            b * (t * u3).cos(),
+        )
+        .normalize()
     }
 }

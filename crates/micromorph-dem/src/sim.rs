@@ -151,12 +151,18 @@ impl Simulation {
         let nm = config.materials.len();
         for (i, m) in grains.material.iter().enumerate() {
             if *m >= nm {
-                return Err(DemError::Invalid(format!("grain {} material = {m}: only {nm} materials", grains.id[i])));
+                return Err(DemError::Invalid(format!(
+                    "grain {} material = {m}: only {nm} materials",
+                    grains.id[i]
+                )));
             }
         }
         for (i, w) in walls.iter().enumerate() {
             if w.material >= nm {
-                return Err(DemError::Invalid(format!("walls[{i}].material = {}: only {nm} materials", w.material)));
+                return Err(DemError::Invalid(format!(
+                    "walls[{i}].material = {}: only {nm} materials",
+                    w.material
+                )));
             }
         }
         if bodies.len() > MAX_KINEMATIC {
@@ -165,7 +171,13 @@ impl Simulation {
                 bodies.len()
             )));
         }
-        for (i, (x, a)) in grains.body.iter().map(|b| b.position).zip(&grains.semi_axes).enumerate() {
+        for (i, (x, a)) in grains
+            .body
+            .iter()
+            .map(|b| b.position)
+            .zip(&grains.semi_axes)
+            .enumerate()
+        {
             if !x.is_finite() || !a.is_finite() || a.min_element() <= 0.0 {
                 return Err(DemError::Invalid(format!(
                     "grain {}: position {:?}, semi_axes {:?}: need finite values and positive semi-axes",
@@ -208,7 +220,34 @@ impl Simulation {
             unbalanced: 0.0,
         };
         sim.body_forces = vec![DVec3::ZERO; sim.bodies.len()];
+        sim.check_initial_overlaps()?;
         Ok(sim)
+    }
+
+    /// Refuses a start with overlaps beyond the watchdog limit (they would explode at once).
+    fn check_initial_overlaps(&mut self) -> Result<(), DemError> {
+        let positions: Vec<DVec3> = self.grains.body.iter().map(|b| b.position).collect();
+        self.rebuild(&positions);
+        let shape = |k: usize| {
+            let b = &self.grains.body[k];
+            Ellipsoid::new(b.position, b.orientation, self.grains.semi_axes[k])
+        };
+        for &(i, j) in self.verlet.pairs() {
+            let (a, b) = (shape(i as usize), shape(j as usize));
+            let (Ok(a), Ok(b)) = (a, b) else { continue };
+            let g = ellipsoid_ellipsoid(&a, &b, None, &self.config.solver);
+            let ratio = g.depth / a.min_semi_axis().min(b.min_semi_axis());
+            if ratio > self.config.max_overlap_ratio {
+                return Err(DemError::Invalid(format!(
+                    "grains {} and {} start overlapping by {:.3} × the minor semi-axis (limit max_overlap_ratio = {})",
+                    self.grains.id[i as usize],
+                    self.grains.id[j as usize],
+                    ratio,
+                    self.config.max_overlap_ratio
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// Contacts active in the last step.
@@ -238,7 +277,12 @@ impl Simulation {
 
     /// Rebuilds the candidate pairs and carries every history across by a sorted merge.
     fn rebuild(&mut self, positions: &[DVec3]) {
-        let radii: Vec<f64> = self.grains.semi_axes.iter().map(|a| a.max_element()).collect();
+        let radii: Vec<f64> = self
+            .grains
+            .semi_axes
+            .iter()
+            .map(|a| a.max_element())
+            .collect();
         let old_pairs = self.verlet.pairs().to_vec();
         let old_hist = std::mem::take(&mut self.pair_hist);
         self.verlet.build(positions, &radii);
@@ -341,12 +385,30 @@ impl Simulation {
                 let status = Some((geom.status, geom.iterations));
                 if !geom.overlaps() {
                     *h = ContactHistory::default();
-                    return PairResult { status, ..Default::default() };
+                    return PairResult {
+                        status,
+                        ..Default::default()
+                    };
                 }
                 let params = &grain_params[grains.material[i] * nm + grains.material[j]];
-                let rel = RelativeMotion::new(geom.point, geom.normal, h, &motions[i], &motions[j], elapsed);
+                let rel = RelativeMotion::new(
+                    geom.point,
+                    geom.normal,
+                    h,
+                    &motions[i],
+                    &motions[j],
+                    elapsed,
+                );
                 let m = effective_mass(grains.body[i].mass, grains.body[j].mass);
-                let r = evaluate(cfg.law, params, &geom, &rel, m, h, elapsed.max(f64::MIN_POSITIVE));
+                let r = evaluate(
+                    cfg.law,
+                    params,
+                    &geom,
+                    &rel,
+                    m,
+                    h,
+                    elapsed.max(f64::MIN_POSITIVE),
+                );
                 let (t1, t2) = torques(geom.point, motions[i].centre, motions[j].centre, r.force);
                 let ell = shapes[i].min_semi_axis().min(shapes[j].min_semi_axis());
                 PairResult {
@@ -407,7 +469,15 @@ impl Simulation {
                         return None;
                     }
                     let rel = RelativeMotion::new(geom.point, geom.normal, h, me, &other, elapsed);
-                    let r = evaluate(cfg.law, params, &geom, &rel, mass, h, elapsed.max(f64::MIN_POSITIVE));
+                    let r = evaluate(
+                        cfg.law,
+                        params,
+                        &geom,
+                        &rel,
+                        mass,
+                        h,
+                        elapsed.max(f64::MIN_POSITIVE),
+                    );
                     let f = -r.force;
                     s.force += f;
                     s.torque += (geom.point - me.centre).cross(f);
@@ -431,7 +501,14 @@ impl Simulation {
                     let geom = ellipsoid_plane(shape, &wall.plane);
                     let params = &wall_params[grains.material[g] * nm + wall.material];
                     let still = BodyMotion::steady(geom.point2, DVec3::ZERO, DVec3::ZERO);
-                    apply(geom, still, params, &mut hist[w], Partner::Wall(w as u16), &mut s);
+                    apply(
+                        geom,
+                        still,
+                        params,
+                        &mut hist[w],
+                        Partner::Wall(w as u16),
+                        &mut s,
+                    );
                 }
                 for (b, body) in bodies.iter().enumerate() {
                     let h = &mut hist[walls.len() + b];
@@ -444,7 +521,9 @@ impl Simulation {
                     let geom = ellipsoid_ellipsoid(shape, &body_shapes[b], warm, &cfg.solver);
                     let params = &wall_params[grains.material[g] * nm + body.material];
                     let moving = BodyMotion::steady(body.position, body.velocity, DVec3::ZERO);
-                    if let Some(on_body) = apply(geom, moving, params, h, Partner::Body(b as u16), &mut s) {
+                    if let Some(on_body) =
+                        apply(geom, moving, params, h, Partner::Body(b as u16), &mut s)
+                    {
                         s.body_force[b] = on_body;
                         s.power += (-on_body).dot(body.velocity);
                     }
@@ -453,7 +532,11 @@ impl Simulation {
                 for &e in &adjacency[start[g] as usize..start[g + 1] as usize] {
                     let k = (e & !(1 << 31)) as usize;
                     let r = &results[k];
-                    let (f, t) = if e & (1 << 31) != 0 { (r.force2, r.torque2) } else { (-r.force2, r.torque1) };
+                    let (f, t) = if e & (1 << 31) != 0 {
+                        (r.force2, r.torque2)
+                    } else {
+                        (-r.force2, r.torque1)
+                    };
                     s.force += f;
                     s.torque += t;
                     s.contact_force_sum += f.length();
@@ -467,15 +550,28 @@ impl Simulation {
         for (k, r) in results.iter().enumerate() {
             if r.depth_ratio > worst.0 {
                 let (i, j) = pairs[k];
-                worst = (r.depth_ratio, format!("grains {} and {}", grains.id[i as usize], grains.id[j as usize]));
+                worst = (
+                    r.depth_ratio,
+                    format!(
+                        "grains {} and {}",
+                        grains.id[i as usize], grains.id[j as usize]
+                    ),
+                );
             }
         }
         for (g, (s, _)) in ext_out.iter().enumerate() {
             if s.depth_ratio > worst.0 {
-                worst = (s.depth_ratio, format!("grain {} against a wall or body", grains.id[g]));
+                worst = (
+                    s.depth_ratio,
+                    format!("grain {} against a wall or body", grains.id[g]),
+                );
             }
             if !(s.force.is_finite() && s.torque.is_finite()) {
-                return Err(self.unstable(format!("grain {}: non-finite force {:?}", grains.id[g], s.force.to_array())));
+                return Err(self.unstable(format!(
+                    "grain {}: non-finite force {:?}",
+                    grains.id[g],
+                    s.force.to_array()
+                )));
             }
         }
         if worst.0 > cfg.max_overlap_ratio {
@@ -502,14 +598,20 @@ impl Simulation {
         let mut power = 0.0;
         let mut body_forces = vec![DVec3::ZERO; bodies.len()];
         let (mut net, mut contact) = (0.0, 0.0);
-        for (s, recs) in &ext_out {
+        for (g, (s, recs)) in ext_out.iter().enumerate() {
             elastic += s.elastic;
             dissipated += s.dissipated;
             power += s.power;
             for (b, f) in body_forces.iter_mut().enumerate() {
                 *f += s.body_force[b];
             }
-            net += s.force.length();
+            let b = &self.grains.body[g];
+            let weight = if b.flags.gravity {
+                cfg.gravity * b.mass
+            } else {
+                DVec3::ZERO
+            };
+            net += (s.force + weight).length();
             contact += s.contact_force_sum;
             self.records.extend_from_slice(recs);
         }
@@ -533,7 +635,11 @@ impl Simulation {
                 // Full-step velocity at n = mean of the half steps around it.
                 let v = 0.5 * (v0 + b.velocity);
                 let l = 0.5 * (l0 + b.angular_momentum_world);
-                let w = if b.flags.rotation { b.inverse_inertia_world() * l } else { DVec3::ZERO };
+                let w = if b.flags.rotation {
+                    b.inverse_inertia_world() * l
+                } else {
+                    DVec3::ZERO
+                };
                 let kinetic = 0.5 * b.mass * v.length_squared();
                 let rotational = 0.5 * w.dot(l);
                 let loss = alpha * dt * (b.mass * v.length_squared() + w.dot(l));
@@ -566,7 +672,9 @@ impl Simulation {
         ext_hist: Vec<ContactHistory>,
     ) -> Result<(), DemError> {
         if pair_hist.len() != verlet.pairs().len() || ext_hist.len() != self.ext_hist.len() {
-            return Err(DemError::Checkpoint("contact histories do not match the pair list".into()));
+            return Err(DemError::Checkpoint(
+                "contact histories do not match the pair list".into(),
+            ));
         }
         self.verlet = verlet;
         self.pair_hist = pair_hist;

@@ -16,11 +16,23 @@ use crate::{Partner, Simulation};
 
 fn header(out: &mut String, points: usize, cells: usize) {
     out.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<UnstructuredGrid>\n");
-    let _ = writeln!(out, "<Piece NumberOfPoints=\"{points}\" NumberOfCells=\"{cells}\">");
+    let _ = writeln!(
+        out,
+        "<Piece NumberOfPoints=\"{points}\" NumberOfCells=\"{cells}\">"
+    );
 }
 
-fn array<I: IntoIterator<Item = String>>(out: &mut String, ty: &str, name: &str, comps: usize, values: I) {
-    let _ = write!(out, "<DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"ascii\">\n");
+fn array<I: IntoIterator<Item = String>>(
+    out: &mut String,
+    ty: &str,
+    name: &str,
+    comps: usize,
+    values: I,
+) {
+    let _ = writeln!(
+        out,
+        "<DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"ascii\">"
+    );
     for v in values {
         out.push_str(&v);
         out.push(' ');
@@ -30,9 +42,27 @@ fn array<I: IntoIterator<Item = String>>(out: &mut String, ty: &str, name: &str,
 
 fn cells(out: &mut String, n: usize, per: usize, vtk_type: u8) {
     out.push_str("<Cells>\n");
-    array(out, "Int64", "connectivity", 1, (0..n * per).map(|i| i.to_string()));
-    array(out, "Int64", "offsets", 1, (1..=n).map(|i| (i * per).to_string()));
-    array(out, "UInt8", "types", 1, (0..n).map(|_| vtk_type.to_string()));
+    array(
+        out,
+        "Int64",
+        "connectivity",
+        1,
+        (0..n * per).map(|i| i.to_string()),
+    );
+    array(
+        out,
+        "Int64",
+        "offsets",
+        1,
+        (1..=n).map(|i| (i * per).to_string()),
+    );
+    array(
+        out,
+        "UInt8",
+        "types",
+        1,
+        (0..n).map(|_| vtk_type.to_string()),
+    );
     out.push_str("</Cells>\n");
 }
 
@@ -45,7 +75,16 @@ pub fn particles_vtu(sim: &Simulation) -> String {
     let mut out = String::with_capacity(n * 400);
     header(&mut out, n, n);
     out.push_str("<Points>\n");
-    array(&mut out, "Float64", "position", 3, g.body.iter().flat_map(|b| b.position.to_array()).map(|x| x.to_string()));
+    array(
+        &mut out,
+        "Float64",
+        "position",
+        3,
+        g.body
+            .iter()
+            .flat_map(|b| b.position.to_array())
+            .map(|x| x.to_string()),
+    );
     out.push_str("</Points>\n");
     cells(&mut out, n, 1, 1);
     out.push_str("<PointData Tensors=\"shape\" Vectors=\"velocity\">\n");
@@ -62,10 +101,40 @@ pub fn particles_vtu(sim: &Simulation) -> String {
             t.map(|x| x.to_string())
         }),
     );
-    array(&mut out, "Float64", "velocity", 3, g.body.iter().flat_map(|b| b.velocity.to_array()).map(|x| x.to_string()));
-    array(&mut out, "Float64", "angular_velocity", 3, g.body.iter().flat_map(|b| b.angular_velocity.to_array()).map(|x| x.to_string()));
-    array(&mut out, "Int64", "id", 1, g.id.iter().map(|x| x.to_string()));
-    array(&mut out, "Int32", "material", 1, g.material.iter().map(|x| x.to_string()));
+    array(
+        &mut out,
+        "Float64",
+        "velocity",
+        3,
+        g.body
+            .iter()
+            .flat_map(|b| b.velocity.to_array())
+            .map(|x| x.to_string()),
+    );
+    array(
+        &mut out,
+        "Float64",
+        "angular_velocity",
+        3,
+        g.body
+            .iter()
+            .flat_map(|b| b.angular_velocity.to_array())
+            .map(|x| x.to_string()),
+    );
+    array(
+        &mut out,
+        "Int64",
+        "id",
+        1,
+        g.id.iter().map(|x| x.to_string()),
+    );
+    array(
+        &mut out,
+        "Int32",
+        "material",
+        1,
+        g.material.iter().map(|x| x.to_string()),
+    );
     out.push_str("</PointData>\n");
     out.push_str(FOOTER);
     out
@@ -86,12 +155,32 @@ pub fn contacts_vtu(sim: &Simulation) -> String {
         };
         [a, b]
     });
-    array(&mut out, "Float64", "position", 3, ends.flat_map(|x| x.to_array()).map(|x| x.to_string()));
+    array(
+        &mut out,
+        "Float64",
+        "position",
+        3,
+        ends.flat_map(|x| x.to_array()).map(|x| x.to_string()),
+    );
     out.push_str("</Points>\n");
     cells(&mut out, n, 2, 3);
     out.push_str("<CellData Vectors=\"force\">\n");
-    array(&mut out, "Float64", "force", 3, recs.iter().flat_map(|c| c.force.to_array()).map(|x| x.to_string()));
-    array(&mut out, "Float64", "normal_force", 1, recs.iter().map(|c| (-c.force.dot(c.normal)).to_string()));
+    array(
+        &mut out,
+        "Float64",
+        "force",
+        3,
+        recs.iter()
+            .flat_map(|c| c.force.to_array())
+            .map(|x| x.to_string()),
+    );
+    array(
+        &mut out,
+        "Float64",
+        "normal_force",
+        1,
+        recs.iter().map(|c| (-c.force.dot(c.normal)).to_string()),
+    );
     out.push_str("</CellData>\n");
     out.push_str(FOOTER);
     out
@@ -107,18 +196,33 @@ pub struct Pvd {
 impl Pvd {
     /// A collection written to `path` (e.g. `run/particles.pvd`).
     pub fn new(path: &Path) -> Self {
-        Pvd { path: path.to_path_buf(), entries: Vec::new() }
+        Pvd {
+            path: path.to_path_buf(),
+            entries: Vec::new(),
+        }
     }
 
     /// Writes `snapshots/<stem>_<index>.vtu` next to the collection, adds it, rewrites the `.pvd`.
-    pub fn add(&mut self, time: f64, stem: &str, index: usize, document: &str) -> std::io::Result<PathBuf> {
-        let dir = self.path.parent().unwrap_or(Path::new(".")).join("snapshots");
+    pub fn add(
+        &mut self,
+        time: f64,
+        stem: &str,
+        index: usize,
+        document: &str,
+    ) -> std::io::Result<PathBuf> {
+        let dir = self
+            .path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join("snapshots");
         std::fs::create_dir_all(&dir)?;
         let name = format!("snapshots/{stem}_{index:06}.vtu");
         let file = self.path.parent().unwrap_or(Path::new(".")).join(&name);
         std::fs::write(&file, document)?;
         self.entries.push((time, name));
-        let mut out = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\">\n<Collection>\n");
+        let mut out = String::from(
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\">\n<Collection>\n",
+        );
         for (t, f) in &self.entries {
             let _ = writeln!(out, "<DataSet timestep=\"{t}\" part=\"0\" file=\"{f}\"/>");
         }

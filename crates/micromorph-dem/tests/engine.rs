@@ -1,0 +1,365 @@
+//! Engine behaviour: determinism across thread counts, bit-exact resume, energy balance, static
+//! equilibrium, guards and bad inputs.
+
+use glam::{DQuat, DVec3};
+use micromorph_contact::{Law, Material};
+use micromorph_dem::{
+    BedSpec, DemError, EngineConfig, Gradation, Grains, Simulation, Wall, check_time_step,
+    lattice_bed, open_box, rng::Rng,
+};
+use micromorph_geometry::{Ellipsoid, Plane, SolverOptions};
+use micromorph_integrator::{BodyFlags, RigidBody};
+
+fn config(dt: f64, young: f64, zeta: f64, alpha: f64) -> EngineConfig {
+    EngineConfig {
+        dt,
+        gravity: DVec3::new(0.0, 0.0, -9.81),
+        law: Law::HertzMindlin,
+        materials: vec![Material::new(young, 0.25, 2650.0).unwrap()],
+        friction: 0.5,
+        wall_friction: 0.5,
+        damping_ratio: zeta,
+        background_damping: alpha,
+        skin: 2e-4,
+        solver: SolverOptions::default(),
+        max_overlap_ratio: 0.3,
+    }
+}
+
+fn project_gradation() -> Gradation {
+    Gradation {
+        semi_axis: vec![2.5e-3, 2.3e-3, 2.0e-3, 1.5e-3, 1.0e-3],
+        fraction: vec![0.05, 0.20, 0.38, 0.27, 0.10],
+        ratio_b: 0.8,
+        ratio_c: 0.6,
+    }
+}
+
+/// `n` grains in a square open box of side `side` (m), on a lattice from the floor up.
+fn bed(n: usize, side: f64, cfg: EngineConfig, seed: u64) -> Simulation {
+    bed_of(n, side, cfg, seed, project_gradation())
+}
+
+fn bed_of(n: usize, side: f64, cfg: EngineConfig, seed: u64, gradation: Gradation) -> Simulation {
+    let spec = BedSpec {
+        count: n,
+        min: DVec3::ZERO,
+        max: DVec3::new(side, side, 1.0),
+        gradation,
+        material: 0,
+        density: 2650.0,
+        jitter: 0.5,
+    };
+    let mut rng = Rng::new(seed);
+    let grains = lattice_bed(&spec, &mut rng).unwrap();
+    let walls = open_box(DVec3::ZERO, DVec3::new(side, side, 1.0), 0).unwrap();
+    Simulation::new(cfg, grains, walls, vec![], seed).unwrap()
+}
+
+fn run(sim: &mut Simulation, steps: usize) {
+    for _ in 0..steps {
+        sim.step().unwrap();
+    }
+}
+
+#[test]
+fn deposition_is_bitwise_identical_for_one_and_two_threads() {
+    let make = || bed(2000, 0.06, config(2e-6, 5e7, 0.3, 0.0), 11);
+    let run_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = make();
+            run(&mut sim, 400);
+            sim.checkpoint_bytes()
+        })
+    };
+    let (one, two) = (run_with(1), run_with(2));
+    assert!(one == two, "checkpoints differ between 1 and 2 threads");
+}
+
+#[test]
+fn resumed_run_ends_bitwise_identical() {
+    // Past the first landings, so contacts with tangential history cross the checkpoint.
+    let mut a = bed(300, 0.04, config(4e-6, 5e7, 0.3, 0.0), 5);
+    run(&mut a, 5000);
+    let mid = a.checkpoint_bytes();
+    run(&mut a, 500);
+    let mut b = Simulation::from_checkpoint(config(4e-6, 5e7, 0.3, 0.0), &mid).unwrap();
+    run(&mut b, 500);
+    assert!(
+        a.checkpoint_bytes() == b.checkpoint_bytes(),
+        "resume diverged"
+    );
+    assert!(!a.contacts().is_empty());
+}
+
+#[test]
+fn corrupt_or_foreign_checkpoints_are_refused() {
+    let mut a = bed(50, 0.03, config(2e-6, 5e7, 0.3, 0.0), 5);
+    run(&mut a, 10);
+    let bytes = a.checkpoint_bytes();
+    let cfg = || config(2e-6, 5e7, 0.3, 0.0);
+    let msg = |r: Result<Simulation, DemError>| r.err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(
+        msg(Simulation::from_checkpoint(
+            cfg(),
+            &bytes[..bytes.len() - 5]
+        ))
+        .contains("checksum")
+    );
+    let mut flipped = bytes.clone();
+    flipped[100] ^= 1;
+    assert!(msg(Simulation::from_checkpoint(cfg(), &flipped)).contains("checksum"));
+    assert!(
+        msg(Simulation::from_checkpoint(
+            config(3e-6, 5e7, 0.3, 0.0),
+            &bytes
+        ))
+        .contains("another engine configuration")
+    );
+    let mut other = bytes.clone();
+    other[8] = 9; // version field
+    let n = other.len();
+    let sum = micromorph_dem::fnv1a(&other[..n - 8]);
+    other[n - 8..].copy_from_slice(&sum.to_le_bytes());
+    assert!(msg(Simulation::from_checkpoint(cfg(), &other)).contains("version 9"));
+    assert!(
+        msg(Simulation::from_checkpoint(
+            cfg(),
+            b"not a checkpoint at all"
+        ))
+        .contains("magic")
+    );
+}
+
+fn single_grain(height: f64, zeta: f64, q: DQuat) -> Simulation {
+    let axes = DVec3::new(2e-3, 1.6e-3, 1.2e-3);
+    let e = Ellipsoid::new(DVec3::new(0.0, 0.0, height), q, axes).unwrap();
+    let mut grains = Grains::default();
+    grains.push(
+        0,
+        axes,
+        0,
+        RigidBody::new(
+            e.center(),
+            e.orientation(),
+            e.mass(2650.0),
+            e.principal_inertia(2650.0),
+            BodyFlags::default(),
+        ),
+    );
+    let floor = Wall {
+        plane: Plane::new(DVec3::ZERO, DVec3::Z).unwrap(),
+        material: 0,
+    };
+    let mut cfg = config(1e-6, 1e8, zeta, 0.0);
+    cfg.friction = 0.0;
+    cfg.wall_friction = 0.0;
+    Simulation::new(cfg, grains, vec![floor], vec![], 1).unwrap()
+}
+
+#[test]
+fn undamped_drop_and_bounce_conserves_energy() {
+    let mut sim = single_grain(1.5e-3, 0.0, DQuat::IDENTITY);
+    sim.step().unwrap();
+    let e0 = sim.energy.total();
+    let drop = 9.81 * sim.grains.body[0].mass * 0.3e-3; // potential released before impact
+    let mut worst: f64 = 0.0;
+    let mut bounced = false;
+    for _ in 0..40_000 {
+        sim.step().unwrap();
+        worst = worst.max((sim.energy.total() - e0).abs());
+        bounced |= !sim.contacts().is_empty();
+    }
+    assert!(bounced);
+    assert!(
+        worst < 1e-3 * drop,
+        "energy error {worst:e} J of a drop of {drop:e} J"
+    );
+}
+
+#[test]
+fn settling_bed_keeps_its_energy_account() {
+    let mut sim = bed(200, 0.04, config(4e-6, 2e7, 0.3, 0.0), 3);
+    sim.step().unwrap();
+    let e0 = sim.energy.total();
+    let g0 = sim.energy.gravitational;
+    for _ in 0..30_000 {
+        sim.step().unwrap();
+    }
+    let drop = g0 - sim.energy.gravitational;
+    assert!(drop > 0.0);
+    let err = (sim.energy.total() - e0).abs();
+    assert!(
+        err < 0.01 * drop,
+        "energy error {err:e} J of a potential drop {drop:e} J"
+    );
+    assert!(
+        sim.energy.dissipated > 0.5 * drop,
+        "most of the drop should be dissipated"
+    );
+}
+
+#[test]
+fn static_bed_rests_on_its_walls_with_its_weight() {
+    let mut sim = bed(100, 0.04, config(4e-6, 2e7, 0.3, 0.0), 4);
+    run(&mut sim, 40_000);
+    // Bring it to rest with background damping (rotation decays at the same rate α, which is
+    // what stops grains rolling); at rest the damping force vanishes and the walls must carry
+    // everything.
+    sim.config.background_damping = 200.0;
+    run(&mut sim, 40_000);
+    let vmax = sim
+        .grains
+        .body
+        .iter()
+        .map(|b| b.velocity.length())
+        .fold(0.0, f64::max);
+    // A few grains may still creep (sliding at the damped terminal speed); their damping force
+    // α m v is far below 0.1 % of the weight, so the balance below still tests the walls.
+    eprintln!("static bed after {} steps: vmax = {vmax:e} m/s", sim.step);
+    assert!(
+        sim.unbalanced_force_ratio() < 1e-2,
+        "unbalanced {}",
+        sim.unbalanced_force_ratio()
+    );
+    let walls: DVec3 = sim
+        .contacts()
+        .iter()
+        .filter(|c| matches!(c.partner, micromorph_dem::Partner::Wall(_)))
+        .map(|c| c.force)
+        .sum();
+    let weight: f64 = sim.grains.body.iter().map(|b| b.mass * 9.81).sum();
+    assert!(
+        (walls.z / weight - 1.0).abs() < 1e-3,
+        "walls carry {} N of {} N",
+        walls.z,
+        weight
+    );
+}
+
+#[test]
+fn bad_inputs_name_the_offending_value() {
+    let err = open_box(DVec3::ZERO, DVec3::new(0.0, 1.0, 1.0), 0)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("max > min"), "{err}");
+    // A grain behind a wall.
+    let mut grains = Grains::default();
+    let b = RigidBody::new(
+        DVec3::new(0.0, 0.0, -0.01),
+        DQuat::IDENTITY,
+        1e-5,
+        DVec3::ONE * 1e-11,
+        BodyFlags::default(),
+    );
+    grains.push(7, DVec3::splat(1e-3), 0, b);
+    let floor = Wall {
+        plane: Plane::new(DVec3::ZERO, DVec3::Z).unwrap(),
+        material: 0,
+    };
+    let err = Simulation::new(config(1e-6, 1e8, 0.1, 0.0), grains, vec![floor], vec![], 0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("grain 7") && err.contains("behind walls[0]"),
+        "{err}"
+    );
+    // Deep initial overlap.
+    let mut grains = Grains::default();
+    for (id, x) in [(1, 0.0), (2, 1.0e-3)] {
+        grains.push(
+            id,
+            DVec3::splat(1e-3),
+            0,
+            RigidBody::new(
+                DVec3::new(x, 0.0, 0.01),
+                DQuat::IDENTITY,
+                1e-5,
+                DVec3::ONE * 1e-11,
+                BodyFlags::default(),
+            ),
+        );
+    }
+    let err = Simulation::new(
+        config(1e-6, 1e8, 0.1, 0.0),
+        grains.clone(),
+        vec![],
+        vec![],
+        0,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("grains 1 and 2") && err.contains("max_overlap_ratio"),
+        "{err}"
+    );
+    // Δt beyond the stability bound, and a bed that does not fit.
+    let err = check_time_step(&config(1e-3, 2.9e10, 0.3, 0.0), &grains, 1.0, false)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("exceeds the stability bound"), "{err}");
+    let ok = check_time_step(&config(5e-6, 2.9e10, 0.05, 0.0), &grains, 0.1, false).unwrap();
+    assert!(ok.stable > 5e-6 && ok.rayleigh < 5e-6);
+    let spec = BedSpec {
+        count: 10_000,
+        min: DVec3::ZERO,
+        max: DVec3::splat(0.02),
+        gradation: project_gradation(),
+        material: 0,
+        density: 2650.0,
+        jitter: 0.5,
+    };
+    let err = lattice_bed(&spec, &mut Rng::new(1))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("bed.count = 10000") && err.contains("holds at most"),
+        "{err}"
+    );
+    let err = config(0.0, 1e8, 0.1, 0.0)
+        .validate()
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("dt = 0e0"), "{err}");
+}
+
+#[test]
+fn watchdog_stops_an_explosion_with_a_diagnosis() {
+    // Two grains thrown at each other far too fast for the step: stopped, not NaN.
+    let mut grains = Grains::default();
+    for (id, x, v) in [(1u64, -1.2e-3, 50.0), (2, 1.2e-3, -50.0)] {
+        let mut b = RigidBody::new(
+            DVec3::new(x, 0.0, 0.01),
+            DQuat::IDENTITY,
+            1e-5,
+            DVec3::ONE * 1e-11,
+            BodyFlags {
+                rotation: true,
+                gravity: false,
+            },
+        );
+        b.velocity = DVec3::X * v;
+        grains.push(id, DVec3::splat(1e-3), 0, b);
+    }
+    let mut cfg = config(2e-6, 2.9e10, 0.0, 0.0);
+    cfg.max_overlap_ratio = 0.1;
+    let mut sim = Simulation::new(cfg, grains, vec![], vec![], 0).unwrap();
+    let mut err = None;
+    for _ in 0..1000 {
+        if let Err(e) = sim.step() {
+            err = Some(e);
+            break;
+        }
+    }
+    let msg = err.expect("the watchdog must fire").to_string();
+    assert!(
+        msg.contains("grains 1 and 2") && msg.contains("overlap"),
+        "{msg}"
+    );
+    assert!(sim.grains.body.iter().all(|b| b.position.is_finite()));
+    assert!(!sim.checkpoint_bytes().is_empty());
+}
