@@ -4,6 +4,9 @@
 //!   workspace tests, each criterion bench once (`--test`), and the contact-kernel fuzz.
 //! * `cargo xtask fuzz-geometry [--pairs N] [--seed S]` — random contact pairs with aspect ratios
 //!   up to 20:1: no panic, no NaN; prints non-convergence rates and iteration distributions.
+//! * `cargo xtask bench [--scene spheres|ellipsoids] [--n N] [--threads T] [--steps S]` —
+//!   whole-engine throughput in release mode (`benches/src/bin/throughput.rs`), one
+//!   `bench scene=… n=… threads=… particle_steps_per_s=…` line per scene.
 
 use std::process::Command;
 
@@ -23,6 +26,12 @@ struct Cli {
 enum Task {
     /// Format check, clippy -D warnings, tests, benches in test mode, geometry fuzz.
     Ci,
+    /// Whole-engine throughput (particle-steps per second) on dense beds, release build.
+    Bench {
+        /// Arguments passed on: --scene spheres|ellipsoids, --n N, --threads T, --steps S.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
     /// Fuzz the contact kernel and report convergence statistics.
     FuzzGeometry {
         /// Number of random pairs (each solved cold, exact, and warm).
@@ -37,6 +46,19 @@ enum Task {
 fn main() -> anyhow::Result<()> {
     match Cli::parse().task {
         Task::Ci => ci(),
+        Task::Bench { args } => {
+            let mut all = vec![
+                "run",
+                "--release",
+                "-p",
+                "benches",
+                "--bin",
+                "throughput",
+                "--",
+            ];
+            all.extend(args.iter().map(String::as_str));
+            cargo(&all)
+        }
         Task::FuzzGeometry { pairs, seed } => {
             let report = fuzz_geometry::run(pairs, seed);
             println!("{report}");

@@ -105,6 +105,19 @@ struct GrainSums {
     depth_ratio: f64,
 }
 
+/// Buffers reused from step to step (never part of the state: checkpoints skip them). Fresh
+/// vectors every step cost page faults and copies that dominated large beds.
+#[derive(Clone, Debug, Default)]
+struct Scratch {
+    shapes: Vec<Ellipsoid>,
+    positions: Vec<DVec3>,
+    motions: Vec<BodyMotion>,
+    results: Vec<PairResult>,
+    sums: Vec<GrainSums>,
+    ext_records: Vec<Option<ContactRecord>>,
+    integrated: Vec<(f64, f64, f64, f64)>,
+}
+
 /// A DEM simulation of ellipsoidal grains.
 #[derive(Clone, Debug)]
 pub struct Simulation {
@@ -135,6 +148,7 @@ pub struct Simulation {
     records: Vec<ContactRecord>,
     body_forces: Vec<DVec3>,
     unbalanced: f64,
+    scratch: Scratch,
 }
 
 impl Simulation {
@@ -218,6 +232,7 @@ impl Simulation {
             records: Vec::new(),
             body_forces: Vec::new(),
             unbalanced: 0.0,
+            scratch: Scratch::default(),
         };
         sim.body_forces = vec![DVec3::ZERO; sim.bodies.len()];
         sim.check_initial_overlaps()?;
@@ -329,6 +344,13 @@ impl Simulation {
     /// or a non-finite state) it stops before integrating and returns the diagnosis; the state
     /// is then the last finite one, ready to be checkpointed.
     pub fn step(&mut self) -> Result<(), DemError> {
+        let mut scratch = std::mem::take(&mut self.scratch);
+        let result = self.step_with(&mut scratch);
+        self.scratch = scratch;
+        result
+    }
+
+    fn step_with(&mut self, scratch: &mut Scratch) -> Result<(), DemError> {
         let dt = self.config.dt;
         let first = self.step == 0;
         // Time since the last force evaluation: 0 at the very first one (pre-existing contacts
@@ -343,95 +365,113 @@ impl Simulation {
             }
         }
         // 2. Shapes of this step.
-        let shapes: Vec<Ellipsoid> = self
-            .grains
-            .body
-            .par_iter()
-            .zip(&self.grains.semi_axes)
-            .map(|(b, a)| Ellipsoid::new(b.position, b.orientation, *a))
-            .collect::<Result<_, _>>()
-            .map_err(|e| self.unstable(format!("a grain state is not finite: {e}")))?;
-        let positions: Vec<DVec3> = self.grains.body.iter().map(|b| b.position).collect();
-        if self.verlet.needs_rebuild(&positions) {
+        for (k, b) in self.grains.body.iter().enumerate() {
+            if let Err(e) = Ellipsoid::check_pose(b.position, b.orientation) {
+                return Err(self.unstable(format!("grain {}: {e}", self.grains.id[k])));
+            }
+        }
+        let placeholder = Ellipsoid::sphere(DVec3::ZERO, 1.0).expect("unit sphere");
+        scratch.shapes.clear();
+        scratch.shapes.par_extend(
+            self.grains
+                .body
+                .par_iter()
+                .zip(&self.grains.semi_axes)
+                .map(|(b, a)| Ellipsoid::new(b.position, b.orientation, *a).unwrap_or(placeholder)),
+        );
+        let shapes = &scratch.shapes;
+        scratch.positions.clear();
+        scratch
+            .positions
+            .extend(self.grains.body.iter().map(|b| b.position));
+        if self.verlet.needs_rebuild(&scratch.positions) {
+            let positions = std::mem::take(&mut scratch.positions);
             self.rebuild(&positions);
+            scratch.positions = positions;
         }
 
         // 3. Narrow phase over candidate pairs, each with its own history slot.
         let cfg = &self.config;
         let grains = &self.grains;
-        let motions: Vec<BodyMotion> = grains
-            .body
-            .par_iter()
-            .map(|b| BodyMotion {
+        scratch.motions.clear();
+        scratch
+            .motions
+            .par_extend(grains.body.par_iter().map(|b| BodyMotion {
                 centre: b.position,
                 velocity_half: b.velocity,
                 angular_velocity_half: b.angular_velocity,
                 velocity: b.velocity_now(dt),
                 angular_velocity: b.angular_velocity_now(dt),
-            })
-            .collect();
+            }));
+        let motions = &scratch.motions;
         let nm = cfg.materials.len();
         let grain_params: Vec<PairParameters> = (0..nm * nm)
             .map(|k| self.pair_parameters(k / nm, k % nm, cfg.friction))
             .collect();
         let pairs = self.verlet.pairs();
-        let results: Vec<PairResult> = pairs
-            .par_iter()
-            .zip(self.pair_hist.par_iter_mut())
-            .map(|(&(i, j), h)| {
-                let (i, j) = (i as usize, j as usize);
-                let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
-                let geom = ellipsoid_ellipsoid(&shapes[i], &shapes[j], warm, &cfg.solver);
-                let status = Some((geom.status, geom.iterations));
-                if !geom.overlaps() {
-                    *h = ContactHistory::default();
-                    return PairResult {
-                        status,
-                        ..Default::default()
-                    };
-                }
-                let params = &grain_params[grains.material[i] * nm + grains.material[j]];
-                let rel = RelativeMotion::new(
-                    geom.point,
-                    geom.normal,
-                    h,
-                    &motions[i],
-                    &motions[j],
-                    elapsed,
-                );
-                let m = effective_mass(grains.body[i].mass, grains.body[j].mass);
-                let r = evaluate(
-                    cfg.law,
-                    params,
-                    &geom,
-                    &rel,
-                    m,
-                    h,
-                    elapsed.max(f64::MIN_POSITIVE),
-                );
-                let (t1, t2) = torques(geom.point, motions[i].centre, motions[j].centre, r.force);
-                let ell = shapes[i].min_semi_axis().min(shapes[j].min_semi_axis());
-                PairResult {
-                    force2: r.force,
-                    torque1: t1,
-                    torque2: t2,
-                    elastic: r.elastic_energy,
-                    dissipated: r.dissipated,
-                    depth_ratio: geom.depth / ell,
-                    record: Some(ContactRecord {
-                        grain: i as u32,
-                        partner: Partner::Grain(j as u32),
-                        point: geom.point,
-                        point_grain: geom.point1,
-                        point_partner: geom.point2,
-                        normal: geom.normal,
-                        force: -r.force,
-                        depth: geom.depth,
+        scratch.results.clear();
+        scratch
+            .results
+            .par_extend(
+                pairs
+                    .par_iter()
+                    .zip(self.pair_hist.par_iter_mut())
+                    .map(|(&(i, j), h)| {
+                        let (i, j) = (i as usize, j as usize);
+                        let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
+                        let geom = ellipsoid_ellipsoid(&shapes[i], &shapes[j], warm, &cfg.solver);
+                        let status = Some((geom.status, geom.iterations));
+                        if !geom.overlaps() {
+                            *h = ContactHistory::default();
+                            return PairResult {
+                                status,
+                                ..Default::default()
+                            };
+                        }
+                        let params = &grain_params[grains.material[i] * nm + grains.material[j]];
+                        let rel = RelativeMotion::new(
+                            geom.point,
+                            geom.normal,
+                            h,
+                            &motions[i],
+                            &motions[j],
+                            elapsed,
+                        );
+                        let m = effective_mass(grains.body[i].mass, grains.body[j].mass);
+                        let r = evaluate(
+                            cfg.law,
+                            params,
+                            &geom,
+                            &rel,
+                            m,
+                            h,
+                            elapsed.max(f64::MIN_POSITIVE),
+                        );
+                        let (t1, t2) =
+                            torques(geom.point, motions[i].centre, motions[j].centre, r.force);
+                        let ell = shapes[i].min_semi_axis().min(shapes[j].min_semi_axis());
+                        PairResult {
+                            force2: r.force,
+                            torque1: t1,
+                            torque2: t2,
+                            elastic: r.elastic_energy,
+                            dissipated: r.dissipated,
+                            depth_ratio: geom.depth / ell,
+                            record: Some(ContactRecord {
+                                grain: i as u32,
+                                partner: Partner::Grain(j as u32),
+                                point: geom.point,
+                                point_grain: geom.point1,
+                                point_partner: geom.point2,
+                                normal: geom.normal,
+                                force: -r.force,
+                                depth: geom.depth,
+                            }),
+                            status,
+                        }
                     }),
-                    status,
-                }
-            })
-            .collect();
+            );
+        let results = &scratch.results;
 
         // 4. Per grain: walls and kinematic bodies, then the gather of pair forces in CSR order.
         let ext = self.walls.len() + self.bodies.len();
@@ -449,101 +489,118 @@ impl Simulation {
         let start = &self.adjacency_start;
         let adjacency = &self.adjacency;
         let skin = cfg.skin;
-        let ext_out: Vec<(GrainSums, Vec<ContactRecord>)> = (0..n)
-            .into_par_iter()
-            .zip(self.ext_hist.par_chunks_mut(chunk))
-            .map(|(g, hist)| {
-                let mut s = GrainSums::default();
-                let mut recs = Vec::new();
-                let shape = &shapes[g];
-                let me = &motions[g];
-                let mass = grains.body[g].mass;
-                let mut apply = |geom: micromorph_geometry::ContactGeometry,
+        scratch.ext_records.clear();
+        scratch.ext_records.resize(n * chunk, None);
+        scratch.sums.clear();
+        scratch.sums.par_extend(
+            (0..n)
+                .into_par_iter()
+                .zip(self.ext_hist.par_chunks_mut(chunk))
+                .zip(scratch.ext_records.par_chunks_mut(chunk))
+                .map(|((g, hist), recs)| {
+                    let mut s = GrainSums::default();
+                    let shape = &shapes[g];
+                    let me = &motions[g];
+                    let mass = grains.body[g].mass;
+                    let apply = |geom: micromorph_geometry::ContactGeometry,
                                  other: BodyMotion,
                                  params: &PairParameters,
                                  h: &mut ContactHistory,
                                  partner: Partner,
+                                 slot: &mut Option<ContactRecord>,
                                  s: &mut GrainSums| {
-                    if !geom.overlaps() {
-                        *h = ContactHistory::default();
-                        return None;
-                    }
-                    let rel = RelativeMotion::new(geom.point, geom.normal, h, me, &other, elapsed);
-                    let r = evaluate(
-                        cfg.law,
-                        params,
-                        &geom,
-                        &rel,
-                        mass,
-                        h,
-                        elapsed.max(f64::MIN_POSITIVE),
-                    );
-                    let f = -r.force;
-                    s.force += f;
-                    s.torque += (geom.point - me.centre).cross(f);
-                    s.elastic += r.elastic_energy;
-                    s.dissipated += r.dissipated;
-                    s.contact_force_sum += f.length();
-                    s.depth_ratio = s.depth_ratio.max(geom.depth / shape.min_semi_axis());
-                    recs.push(ContactRecord {
-                        grain: g as u32,
-                        partner,
-                        point: geom.point,
-                        point_grain: geom.point1,
-                        point_partner: geom.point2,
-                        normal: geom.normal,
-                        force: f,
-                        depth: geom.depth,
-                    });
-                    Some(r.force)
-                };
-                for (w, wall) in walls.iter().enumerate() {
-                    let geom = ellipsoid_plane(shape, &wall.plane);
-                    let params = &wall_params[grains.material[g] * nm + wall.material];
-                    let still = BodyMotion::steady(geom.point2, DVec3::ZERO, DVec3::ZERO);
-                    apply(
-                        geom,
-                        still,
-                        params,
-                        &mut hist[w],
-                        Partner::Wall(w as u16),
-                        &mut s,
-                    );
-                }
-                for (b, body) in bodies.iter().enumerate() {
-                    let h = &mut hist[walls.len() + b];
-                    let reach = shape.bounding_radius() + body_shapes[b].bounding_radius() + skin;
-                    if shape.center().distance_squared(body.position) > reach * reach {
-                        *h = ContactHistory::default();
-                        continue;
-                    }
-                    let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
-                    let geom = ellipsoid_ellipsoid(shape, &body_shapes[b], warm, &cfg.solver);
-                    let params = &wall_params[grains.material[g] * nm + body.material];
-                    let moving = BodyMotion::steady(body.position, body.velocity, DVec3::ZERO);
-                    if let Some(on_body) =
-                        apply(geom, moving, params, h, Partner::Body(b as u16), &mut s)
-                    {
-                        s.body_force[b] = on_body;
-                        s.power += (-on_body).dot(body.velocity);
-                    }
-                }
-                // Gather pair forces in the fixed CSR order.
-                for &e in &adjacency[start[g] as usize..start[g + 1] as usize] {
-                    let k = (e & !(1 << 31)) as usize;
-                    let r = &results[k];
-                    let (f, t) = if e & (1 << 31) != 0 {
-                        (r.force2, r.torque2)
-                    } else {
-                        (-r.force2, r.torque1)
+                        if !geom.overlaps() {
+                            *h = ContactHistory::default();
+                            *slot = None;
+                            return None;
+                        }
+                        let rel =
+                            RelativeMotion::new(geom.point, geom.normal, h, me, &other, elapsed);
+                        let r = evaluate(
+                            cfg.law,
+                            params,
+                            &geom,
+                            &rel,
+                            mass,
+                            h,
+                            elapsed.max(f64::MIN_POSITIVE),
+                        );
+                        let f = -r.force;
+                        s.force += f;
+                        s.torque += (geom.point - me.centre).cross(f);
+                        s.elastic += r.elastic_energy;
+                        s.dissipated += r.dissipated;
+                        s.contact_force_sum += f.length();
+                        s.depth_ratio = s.depth_ratio.max(geom.depth / shape.min_semi_axis());
+                        *slot = Some(ContactRecord {
+                            grain: g as u32,
+                            partner,
+                            point: geom.point,
+                            point_grain: geom.point1,
+                            point_partner: geom.point2,
+                            normal: geom.normal,
+                            force: f,
+                            depth: geom.depth,
+                        });
+                        Some(r.force)
                     };
-                    s.force += f;
-                    s.torque += t;
-                    s.contact_force_sum += f.length();
-                }
-                (s, recs)
-            })
-            .collect();
+                    for (w, wall) in walls.iter().enumerate() {
+                        let geom = ellipsoid_plane(shape, &wall.plane);
+                        let params = &wall_params[grains.material[g] * nm + wall.material];
+                        let still = BodyMotion::steady(geom.point2, DVec3::ZERO, DVec3::ZERO);
+                        apply(
+                            geom,
+                            still,
+                            params,
+                            &mut hist[w],
+                            Partner::Wall(w as u16),
+                            &mut recs[w],
+                            &mut s,
+                        );
+                    }
+                    for (b, body) in bodies.iter().enumerate() {
+                        let h = &mut hist[walls.len() + b];
+                        let reach =
+                            shape.bounding_radius() + body_shapes[b].bounding_radius() + skin;
+                        if shape.center().distance_squared(body.position) > reach * reach {
+                            *h = ContactHistory::default();
+                            recs[walls.len() + b] = None;
+                            continue;
+                        }
+                        let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
+                        let geom = ellipsoid_ellipsoid(shape, &body_shapes[b], warm, &cfg.solver);
+                        let params = &wall_params[grains.material[g] * nm + body.material];
+                        let moving = BodyMotion::steady(body.position, body.velocity, DVec3::ZERO);
+                        if let Some(on_body) = apply(
+                            geom,
+                            moving,
+                            params,
+                            h,
+                            Partner::Body(b as u16),
+                            &mut recs[walls.len() + b],
+                            &mut s,
+                        ) {
+                            s.body_force[b] = on_body;
+                            s.power += (-on_body).dot(body.velocity);
+                        }
+                    }
+                    // Gather pair forces in the fixed CSR order.
+                    for &e in &adjacency[start[g] as usize..start[g + 1] as usize] {
+                        let k = (e & !(1 << 31)) as usize;
+                        let r = &results[k];
+                        let (f, t) = if e & (1 << 31) != 0 {
+                            (r.force2, r.torque2)
+                        } else {
+                            (-r.force2, r.torque1)
+                        };
+                        s.force += f;
+                        s.torque += t;
+                        s.contact_force_sum += f.length();
+                    }
+                    s
+                }),
+        );
+        let sums = &scratch.sums;
 
         // 5. Watchdog, before anything moves.
         let mut worst = (0.0f64, String::new());
@@ -559,7 +616,7 @@ impl Simulation {
                 );
             }
         }
-        for (g, (s, _)) in ext_out.iter().enumerate() {
+        for (g, s) in sums.iter().enumerate() {
             if s.depth_ratio > worst.0 {
                 worst = (
                     s.depth_ratio,
@@ -585,7 +642,7 @@ impl Simulation {
         self.records.clear();
         let mut elastic = 0.0;
         let mut dissipated = 0.0;
-        for r in &results {
+        for r in results {
             if let Some((status, it)) = r.status {
                 self.stats.add(status, it);
             }
@@ -598,7 +655,7 @@ impl Simulation {
         let mut power = 0.0;
         let mut body_forces = vec![DVec3::ZERO; bodies.len()];
         let (mut net, mut contact) = (0.0, 0.0);
-        for (g, (s, recs)) in ext_out.iter().enumerate() {
+        for (g, s) in sums.iter().enumerate() {
             elastic += s.elastic;
             dissipated += s.dissipated;
             power += s.power;
@@ -613,40 +670,44 @@ impl Simulation {
             };
             net += (s.force + weight).length();
             contact += s.contact_force_sum;
-            self.records.extend_from_slice(recs);
         }
+        self.records.extend(scratch.ext_records.iter().flatten());
         self.body_forces = body_forces;
         self.unbalanced = if contact > 0.0 { net / contact } else { 0.0 };
 
         // 7. Integrate (first step: shift to the leapfrog half step).
         let gravity = cfg.gravity;
         let alpha = cfg.background_damping;
-        let damping_loss: Vec<(f64, f64, f64, f64)> = self
-            .grains
-            .body
-            .par_iter_mut()
-            .zip(ext_out.par_iter())
-            .map(|(b, (s, _))| {
-                if first {
-                    b.start_half_step(s.force, s.torque, gravity, dt);
-                }
-                let (v0, l0) = (b.velocity, b.angular_momentum_world);
-                b.step(s.force, s.torque, gravity, dt, alpha);
-                // Full-step velocity at n = mean of the half steps around it.
-                let v = 0.5 * (v0 + b.velocity);
-                let l = 0.5 * (l0 + b.angular_momentum_world);
-                let w = if b.flags.rotation {
-                    b.inverse_inertia_world() * l
-                } else {
-                    DVec3::ZERO
-                };
-                let kinetic = 0.5 * b.mass * v.length_squared();
-                let rotational = 0.5 * w.dot(l);
-                let loss = alpha * dt * (b.mass * v.length_squared() + w.dot(l));
-                let height = -b.mass * gravity.dot(b.position - b.velocity * dt);
-                (kinetic, rotational, loss, height)
-            })
-            .collect();
+        scratch.integrated.clear();
+        scratch
+            .integrated
+            .par_extend(
+                self.grains
+                    .body
+                    .par_iter_mut()
+                    .zip(sums.par_iter())
+                    .map(|(b, s)| {
+                        if first {
+                            b.start_half_step(s.force, s.torque, gravity, dt);
+                        }
+                        let (v0, l0) = (b.velocity, b.angular_momentum_world);
+                        b.step(s.force, s.torque, gravity, dt, alpha);
+                        // Full-step velocity at n = mean of the half steps around it.
+                        let v = 0.5 * (v0 + b.velocity);
+                        let l = 0.5 * (l0 + b.angular_momentum_world);
+                        let w = if b.flags.rotation {
+                            b.inverse_inertia_world() * l
+                        } else {
+                            DVec3::ZERO
+                        };
+                        let kinetic = 0.5 * b.mass * v.length_squared();
+                        let rotational = 0.5 * w.dot(l);
+                        let loss = alpha * dt * (b.mass * v.length_squared() + w.dot(l));
+                        let height = -b.mass * gravity.dot(b.position - b.velocity * dt);
+                        (kinetic, rotational, loss, height)
+                    }),
+            );
+        let damping_loss = &scratch.integrated;
         let mut e = self.energy;
         e.kinetic = damping_loss.iter().map(|x| x.0).sum();
         e.rotational = damping_loss.iter().map(|x| x.1).sum();

@@ -50,6 +50,18 @@ fn sub_rotation(q: &mut DQuat, l: &mut DVec3, inv_inertia: DVec3, axis: usize, h
 /// the symmetric composition: the half-step value that contact laws need for second order.
 pub fn free_rotor(q: &mut DQuat, l_body: &mut DVec3, inertia: DVec3, h: f64) -> DVec3 {
     let inv = DVec3::ONE / inertia;
+    if inertia.x == inertia.y && inertia.y == inertia.z {
+        // Isotropic body (a sphere): ω ∥ L is constant, one exact rotation about it; the body
+        // frame L is unchanged by a rotation about itself.
+        let w = *l_body * inv.x;
+        let angle = w.length() * h;
+        if angle > 0.0 {
+            let (s, c) = half_angle_sin_cos(0.5 * angle);
+            let axis = w * (s / w.length());
+            *q = (*q * DQuat::from_xyzw(axis.x, axis.y, axis.z, c)).normalize();
+        }
+        return *q * w;
+    }
     sub_rotation(q, l_body, inv, 0, 0.5 * h);
     sub_rotation(q, l_body, inv, 1, 0.5 * h);
     sub_rotation(q, l_body, inv, 2, 0.5 * h);
