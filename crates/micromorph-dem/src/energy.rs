@@ -60,3 +60,40 @@ impl SolverStats {
         }
     }
 }
+
+/// The `energy.csv` header: time and every ledger term in joules.
+pub const ENERGY_CSV_HEADER: &str = "time,step,kinetic,rotational,elastic,gravitational,dissipated,work_by_bodies,total,contacts,unbalanced_force_ratio";
+
+/// One `energy.csv` row for a simulation's current state.
+pub fn energy_csv_row(sim: &crate::Simulation) -> String {
+    let e = &sim.energy;
+    format!(
+        "{:e},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e}",
+        sim.time,
+        sim.step,
+        e.kinetic,
+        e.rotational,
+        e.elastic,
+        e.gravitational,
+        e.dissipated,
+        e.work_by_bodies,
+        e.total(),
+        sim.contacts().len(),
+        sim.unbalanced_force_ratio()
+    )
+}
+
+impl SolverStats {
+    /// The statistics as a JSON object (for `run.json`).
+    pub fn to_json(&self) -> String {
+        let mean = if self.solves > 0 {
+            self.iterations as f64 / self.solves as f64
+        } else {
+            0.0
+        };
+        format!(
+            "{{\"solves\": {}, \"separated\": {}, \"not_converged\": {}, \"mean_iterations\": {mean}, \"max_iterations\": {}}}",
+            self.solves, self.separated, self.not_converged, self.max_iterations
+        )
+    }
+}

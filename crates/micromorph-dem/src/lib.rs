@@ -55,6 +55,6 @@ pub mod vtk;
 pub use bed::{BedSpec, Gradation, SettleReport, lattice_bed, open_box, settle};
 pub use checkpoint::{FORMAT_VERSION, config_hash, fnv1a};
 pub use config::{DemError, EngineConfig, KinematicBody, Wall};
-pub use energy::{EnergyLedger, SolverStats};
+pub use energy::{ENERGY_CSV_HEADER, EnergyLedger, SolverStats, energy_csv_row};
 pub use guard::{StepCheck, check_time_step};
 pub use sim::{ContactRecord, Grains, MAX_KINEMATIC, Partner, Simulation};

@@ -489,7 +489,7 @@ impl Simulation {
         let start = &self.adjacency_start;
         let adjacency = &self.adjacency;
         let skin = cfg.skin;
-        scratch.ext_records.clear();
+        // Every slot is written below (Some or None), so the buffer is only resized, not cleared.
         scratch.ext_records.resize(n * chunk, None);
         scratch.sums.clear();
         scratch.sums.par_extend(

@@ -175,6 +175,15 @@ fn undamped_drop_and_bounce_conserves_energy() {
         bounced |= !sim.contacts().is_empty();
     }
     assert!(bounced);
+    // The energy.csv row carries every term, and its total is the ledger's.
+    let row = micromorph_dem::energy_csv_row(&sim);
+    let cols: Vec<&str> = row.split(',').collect();
+    assert_eq!(
+        cols.len(),
+        micromorph_dem::ENERGY_CSV_HEADER.split(',').count()
+    );
+    assert_eq!(cols[8].parse::<f64>().unwrap(), sim.energy.total());
+    assert!(sim.stats.to_json().contains("\"not_converged\": 0"));
     assert!(
         worst < 1e-3 * drop,
         "energy error {worst:e} J of a drop of {drop:e} J"
