@@ -101,6 +101,10 @@ fn main() {
                         sim.step().unwrap();
                     }
                     let secs = start.elapsed().as_secs_f64();
+                    eprintln!(
+                        "  {name} n={n} threads={t}: {} Verlet builds in total",
+                        sim.rebuilds()
+                    );
                     let contacts = sim.contacts().len() as f64 / n as f64;
                     let solves = (sim.stats.solves - solves0) as f64 / steps as f64;
                     ((n * steps) as f64 / secs, contacts, solves / n as f64)

@@ -48,6 +48,15 @@ pub struct SolverStats {
 }
 
 impl SolverStats {
+    /// Adds another set of counts.
+    pub fn merge(&mut self, other: &SolverStats) {
+        self.solves += other.solves;
+        self.separated += other.separated;
+        self.not_converged += other.not_converged;
+        self.iterations += other.iterations;
+        self.max_iterations = self.max_iterations.max(other.max_iterations);
+    }
+
     /// Counts one solve.
     pub fn add(&mut self, status: ContactStatus, iterations: u32) {
         self.solves += 1;

@@ -29,6 +29,16 @@ impl Rng {
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.uniform()
     }
+    /// Log-uniform in `[lo, hi)` (both positive).
+    pub fn log_range(&mut self, lo: f64, hi: f64) -> f64 {
+        (lo.ln() + (hi.ln() - lo.ln()) * self.uniform()).exp()
+    }
+    /// A standard normal deviate (Box–Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = 1.0 - self.uniform();
+        let u2 = self.uniform();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
     /// A uniformly random rotation (Shoemake), as `(x, y, z, w)`.
     pub fn rotation(&mut self) -> glam::DQuat {
         let (u1, u2, u3) = (self.uniform(), self.uniform(), self.uniform());

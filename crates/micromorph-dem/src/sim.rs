@@ -79,6 +79,24 @@ pub struct ContactRecord {
     pub depth: f64,
 }
 
+/// Forgets a contact's history, writing only when there is something to forget: most slots are
+/// already empty, and skipping the store keeps their cache lines clean (large beds are
+/// memory-bound).
+#[inline(always)]
+fn reset(h: &mut ContactHistory) {
+    if h.normal != DVec3::ZERO || h.stiffness != 0.0 {
+        *h = ContactHistory::default();
+    }
+}
+
+/// Empties a record slot, writing only when it holds a record (see [`reset`]).
+#[inline(always)]
+fn clear(slot: &mut Option<ContactRecord>) {
+    if slot.is_some() {
+        *slot = None;
+    }
+}
+
 /// Result of one pair in the narrow phase.
 #[derive(Clone, Copy, Debug, Default)]
 struct PairResult {
@@ -90,6 +108,16 @@ struct PairResult {
     depth_ratio: f64,
     record: Option<ContactRecord>,
     status: Option<(ContactStatus, u32)>,
+}
+
+/// What one chunk of pair results adds up to.
+#[derive(Clone, Copy, Debug, Default)]
+struct PairSummary {
+    stats: SolverStats,
+    elastic: f64,
+    dissipated: f64,
+    /// Deepest overlap ratio and its pair index.
+    worst: (f64, usize),
 }
 
 /// Per-grain sums of the step.
@@ -422,7 +450,7 @@ impl Simulation {
                         let geom = ellipsoid_ellipsoid(&shapes[i], &shapes[j], warm, &cfg.solver);
                         let status = Some((geom.status, geom.iterations));
                         if !geom.overlaps() {
-                            *h = ContactHistory::default();
+                            reset(h);
                             return PairResult {
                                 status,
                                 ..Default::default()
@@ -510,8 +538,8 @@ impl Simulation {
                                  slot: &mut Option<ContactRecord>,
                                  s: &mut GrainSums| {
                         if !geom.overlaps() {
-                            *h = ContactHistory::default();
-                            *slot = None;
+                            reset(h);
+                            clear(slot);
                             return None;
                         }
                         let rel =
@@ -563,8 +591,8 @@ impl Simulation {
                         let reach =
                             shape.bounding_radius() + body_shapes[b].bounding_radius() + skin;
                         if shape.center().distance_squared(body.position) > reach * reach {
-                            *h = ContactHistory::default();
-                            recs[walls.len() + b] = None;
+                            reset(h);
+                            clear(&mut recs[walls.len() + b]);
                             continue;
                         }
                         let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
@@ -602,19 +630,47 @@ impl Simulation {
         );
         let sums = &scratch.sums;
 
-        // 5. Watchdog, before anything moves.
-        let mut worst = (0.0f64, String::new());
-        for (k, r) in results.iter().enumerate() {
-            if r.depth_ratio > worst.0 {
-                let (i, j) = pairs[k];
-                worst = (
-                    r.depth_ratio,
-                    format!(
-                        "grains {} and {}",
-                        grains.id[i as usize], grains.id[j as usize]
-                    ),
-                );
+        // 5. One parallel pass over the pair results in fixed chunks: energy sums (each chunk
+        // summed in order, chunks combined in order: the same bits for any thread count), solver
+        // statistics (integer counts) and the deepest overlap (ties go to the lower index).
+        const CHUNK: usize = 4096;
+        let summaries: Vec<PairSummary> = results
+            .par_chunks(CHUNK)
+            .enumerate()
+            .map(|(c, chunk)| {
+                let mut sum = PairSummary::default();
+                for (k, r) in chunk.iter().enumerate() {
+                    if let Some((status, it)) = r.status {
+                        sum.stats.add(status, it);
+                    }
+                    sum.elastic += r.elastic;
+                    sum.dissipated += r.dissipated;
+                    if r.depth_ratio > sum.worst.0 {
+                        sum.worst = (r.depth_ratio, c * CHUNK + k);
+                    }
+                }
+                sum
+            })
+            .collect();
+        let mut pair_total = PairSummary::default();
+        for sum in &summaries {
+            pair_total.stats.merge(&sum.stats);
+            pair_total.elastic += sum.elastic;
+            pair_total.dissipated += sum.dissipated;
+            if sum.worst.0 > pair_total.worst.0 {
+                pair_total.worst = sum.worst;
             }
+        }
+        let mut worst = (0.0f64, String::new());
+        if pair_total.worst.0 > 0.0 {
+            let (i, j) = pairs[pair_total.worst.1];
+            worst = (
+                pair_total.worst.0,
+                format!(
+                    "grains {} and {}",
+                    grains.id[i as usize], grains.id[j as usize]
+                ),
+            );
         }
         for (g, s) in sums.iter().enumerate() {
             if s.depth_ratio > worst.0 {
@@ -638,20 +694,13 @@ impl Simulation {
             )));
         }
 
-        // 6. Records, statistics, energies of the contacts.
+        // 6. Records (in pair order, collected in parallel), statistics, contact energies.
+        self.stats.merge(&pair_total.stats);
+        let mut elastic = pair_total.elastic;
+        let mut dissipated = pair_total.dissipated;
         self.records.clear();
-        let mut elastic = 0.0;
-        let mut dissipated = 0.0;
-        for r in results {
-            if let Some((status, it)) = r.status {
-                self.stats.add(status, it);
-            }
-            if let Some(rec) = r.record {
-                self.records.push(rec);
-            }
-            elastic += r.elastic;
-            dissipated += r.dissipated;
-        }
+        self.records
+            .par_extend(results.par_iter().filter_map(|r| r.record));
         let mut power = 0.0;
         let mut body_forces = vec![DVec3::ZERO; bodies.len()];
         let (mut net, mut contact) = (0.0, 0.0);

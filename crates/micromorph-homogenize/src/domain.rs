@@ -355,6 +355,52 @@ fn add_scaled(acc: &mut Tensor2, t: &Tensor2, s: f64) {
     }
 }
 
+/// Which RVE a contact counts for and its weight in σ^Ω (1 both points in Ω, ½ one, 0 none),
+/// by `rule`; `None` when the rule needs surface points that are missing.
+fn assign(
+    grid: &Grid,
+    rule: ContactRule,
+    point: DVec3,
+    surface_points: Option<(DVec3, DVec3)>,
+) -> Option<(Option<usize>, f64)> {
+    match rule {
+        ContactRule::BothPointsInside => {
+            let (pp, pq) = surface_points?;
+            let (rp, rq) = (grid.strict(pp), grid.strict(pq));
+            let rve = if rp.is_some() && rp == rq { rp } else { None };
+            Some((
+                rve,
+                0.5 * (rp.is_some() as u8 as f64 + rq.is_some() as u8 as f64),
+            ))
+        }
+        ContactRule::ContactPoint => {
+            let r = grid.half_open(point);
+            Some((r, if r.is_some() { 1.0 } else { 0.0 }))
+        }
+    }
+}
+
+/// Adds one contact's `b ⊗ f` to its RVE and to σ^Ω.
+#[allow(clippy::too_many_arguments, reason = "the accumulators of one pass")]
+fn accumulate(
+    t: &mut [Tensor2],
+    ncont: &mut [usize],
+    omega: &mut Tensor2,
+    rve: Option<usize>,
+    weight: f64,
+    bf: &Tensor2,
+    inv_v: f64,
+    inv_volume: f64,
+) {
+    if let Some(r) = rve {
+        add_scaled(&mut t[r], bf, inv_v);
+        ncont[r] += 1;
+    }
+    if weight > 0.0 {
+        add_scaled(omega, bf, weight * inv_volume);
+    }
+}
+
 /// Homogenizes one snapshot over one domain.
 pub fn homogenize(
     input: &SampleInput,
@@ -450,30 +496,12 @@ pub fn homogenize(
             return Err(HomogenizeError::NonFinite(format!("contacts[{ci}]")));
         }
         let bf = outer(particles[iq].position - particles[ip].position, c.force);
-        let (rve, weight) = match options.contacts {
-            ContactRule::BothPointsInside => {
-                let (Some(pp), Some(pq)) = (c.point_p, c.point_q) else {
-                    return Err(HomogenizeError::MissingSurfacePoints { contact: ci });
-                };
-                let (rp, rq) = (grid.strict(pp), grid.strict(pq));
-                let rve = if rp.is_some() && rp == rq { rp } else { None };
-                (
-                    rve,
-                    0.5 * (rp.is_some() as u8 as f64 + rq.is_some() as u8 as f64),
-                )
-            }
-            ContactRule::ContactPoint => {
-                let r = grid.half_open(c.point);
-                (r, if r.is_some() { 1.0 } else { 0.0 })
-            }
-        };
-        if let Some(r) = rve {
-            add_scaled(&mut t[r], &bf, inv_v);
-            ncont[r] += 1;
-        }
-        if weight > 0.0 {
-            add_scaled(&mut omega, &bf, weight * inv_volume);
-        }
+        let points = c.point_p.zip(c.point_q);
+        let (rve, weight) = assign(&grid, options.contacts, c.point, points)
+            .ok_or(HomogenizeError::MissingSurfacePoints { contact: ci })?;
+        accumulate(
+            &mut t, &mut ncont, &mut omega, rve, weight, &bf, inv_v, inv_volume,
+        );
     }
 
     if options.boundary_contacts {
@@ -488,30 +516,13 @@ pub fn homogenize(
                 )));
             }
             let bf = outer(c.point - particles[ip].position, c.force);
-            let (rve, weight) = match options.contacts {
-                ContactRule::BothPointsInside => {
-                    let Some(pp) = c.point_p else {
-                        return Err(HomogenizeError::MissingSurfacePoints { contact: ci });
-                    };
-                    let (rp, rq) = (grid.strict(pp), grid.strict(c.point));
-                    let rve = if rp.is_some() && rp == rq { rp } else { None };
-                    (
-                        rve,
-                        0.5 * (rp.is_some() as u8 as f64 + rq.is_some() as u8 as f64),
-                    )
-                }
-                ContactRule::ContactPoint => {
-                    let r = grid.half_open(c.point);
-                    (r, if r.is_some() { 1.0 } else { 0.0 })
-                }
-            };
-            if let Some(r) = rve {
-                add_scaled(&mut t[r], &bf, inv_v);
-                ncont[r] += 1;
-            }
-            if weight > 0.0 {
-                add_scaled(&mut omega, &bf, weight * inv_volume);
-            }
+            // The wall side of the pair is the contact point itself.
+            let points = c.point_p.map(|pp| (pp, c.point));
+            let (rve, weight) = assign(&grid, options.contacts, c.point, points)
+                .ok_or(HomogenizeError::MissingSurfacePoints { contact: ci })?;
+            accumulate(
+                &mut t, &mut ncont, &mut omega, rve, weight, &bf, inv_v, inv_volume,
+            );
         }
     }
 

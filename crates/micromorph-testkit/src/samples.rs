@@ -7,16 +7,7 @@ use crate::Rng;
 
 /// A uniformly random rotation (Shoemake's method).
 pub fn random_rotation(rng: &mut Rng) -> DQuat {
-    let (u1, u2, u3) = (rng.uniform(), rng.uniform(), rng.uniform());
-    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
-    let t = std::f64::consts::TAU;
-    DQuat::from_xyzw(
-        a * (t * u2).sin(),
-        a * (t * u2).cos(),
-        b * (t * u3).sin(),
-        b * (t * u3).cos(),
-    )
-    .normalize()
+    rng.rotation()
 }
 
 /// A uniformly random unit vector.
