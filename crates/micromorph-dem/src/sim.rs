@@ -573,6 +573,13 @@ impl Simulation {
                         Some(r.force)
                     };
                     for (w, wall) in walls.iter().enumerate() {
+                        // Cheap cull: a centre farther than the bounding radius cannot touch.
+                        let height = (shape.center() - wall.plane.point()).dot(wall.plane.normal());
+                        if height > shape.bounding_radius() {
+                            reset(&mut hist[w]);
+                            clear(&mut recs[w]);
+                            continue;
+                        }
                         let geom = ellipsoid_plane(shape, &wall.plane);
                         let params = &wall_params[grains.material[g] * nm + wall.material];
                         let still = BodyMotion::steady(geom.point2, DVec3::ZERO, DVec3::ZERO);
