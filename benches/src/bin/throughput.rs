@@ -52,6 +52,7 @@ fn scene(ellipsoids: bool, n: usize) -> Simulation {
         materials: vec![Material::new(2.9e10, 0.25, 2650.0).unwrap()],
         friction: 0.5,
         wall_friction: 0.5,
+        pair_friction: vec![],
         damping_ratio: 0.05,
         background_damping: 0.0,
         skin: 0.5e-3,

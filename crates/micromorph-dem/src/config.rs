@@ -19,6 +19,9 @@ pub struct EngineConfig {
     pub friction: f64,
     /// Grain–wall and grain–kinematic-body friction coefficient.
     pub wall_friction: f64,
+    /// Friction per material pair `((m1, m2), μ)`, overriding the two values above for contacts
+    /// between those materials (either order).
+    pub pair_friction: Vec<((usize, usize), f64)>,
     /// Normal damping ratio ζ of every contact.
     pub damping_ratio: f64,
     /// Background viscous damping rate α (1/s); `2/dt` is the paper's quasi-static relaxation.
@@ -102,6 +105,16 @@ impl EngineConfig {
         ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return bad(k, v.to_string(), "must be finite and ≥ 0");
+            }
+        }
+        for (k, ((m1, m2), mu)) in self.pair_friction.iter().enumerate() {
+            let n = self.materials.len();
+            if *m1 >= n || *m2 >= n || !(*mu >= 0.0 && mu.is_finite()) {
+                return bad(
+                    &format!("pair_friction[{k}]"),
+                    format!("(({m1}, {m2}), {mu})"),
+                    &format!("materials must be < {n} and μ finite and ≥ 0"),
+                );
             }
         }
         if !(self.damping_ratio >= 0.0 && self.damping_ratio < 1.0) {

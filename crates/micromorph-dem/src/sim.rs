@@ -313,9 +313,17 @@ impl Simulation {
         self.verlet.builds()
     }
 
+    /// Parameters of the material pair (m1, m2): the per-pair friction override when the config
+    /// has one (either order), else `friction`.
     fn pair_parameters(&self, m1: usize, m2: usize, friction: f64) -> PairParameters {
         let mats = &self.config.materials;
-        PairParameters::new(&mats[m1], &mats[m2], friction, self.config.damping_ratio)
+        let mu = self
+            .config
+            .pair_friction
+            .iter()
+            .find(|((a, b), _)| (*a == m1 && *b == m2) || (*a == m2 && *b == m1))
+            .map_or(friction, |(_, mu)| *mu);
+        PairParameters::new(&mats[m1], &mats[m2], mu, self.config.damping_ratio)
     }
 
     /// Rebuilds the candidate pairs and carries every history across by a sorted merge.

@@ -18,6 +18,7 @@ fn config(dt: f64, young: f64, zeta: f64, alpha: f64) -> EngineConfig {
         materials: vec![Material::new(young, 0.25, 2650.0).unwrap()],
         friction: 0.5,
         wall_friction: 0.5,
+        pair_friction: vec![],
         damping_ratio: zeta,
         background_damping: alpha,
         skin: 2e-4,
@@ -371,4 +372,56 @@ fn watchdog_stops_an_explosion_with_a_diagnosis() {
     );
     assert!(sim.grains.body.iter().all(|b| b.position.is_finite()));
     assert!(!sim.checkpoint_bytes().is_empty());
+}
+
+#[test]
+fn friction_per_material_pair_overrides_the_defaults() {
+    // A grain sliding on the floor: decelerates with the default wall friction, keeps its
+    // speed when the (grain material, wall material) pair is made frictionless.
+    let run_slide = |override_mu: Option<f64>| {
+        let axes = DVec3::new(2e-3, 1.6e-3, 1.2e-3);
+        let e = Ellipsoid::new(DVec3::new(0.0, 0.0, 1.2e-3 - 1e-6), DQuat::IDENTITY, axes).unwrap();
+        let mut b = RigidBody::new(
+            e.center(),
+            e.orientation(),
+            e.mass(2650.0),
+            e.principal_inertia(2650.0),
+            BodyFlags {
+                rotation: false,
+                gravity: true,
+            },
+        );
+        b.velocity = DVec3::new(0.01, 0.0, 0.0);
+        let mut grains = Grains::default();
+        grains.push(0, axes, 0, b);
+        let mut cfg = config(1e-6, 1e8, 0.3, 0.0);
+        cfg.materials
+            .push(Material::new(f64::INFINITY, 0.25, 2650.0).unwrap());
+        if let Some(mu) = override_mu {
+            cfg.pair_friction = vec![((1, 0), mu)];
+        }
+        let floor = Wall {
+            plane: Plane::new(DVec3::ZERO, DVec3::Z).unwrap(),
+            material: 1,
+        };
+        let mut sim = Simulation::new(cfg, grains, vec![floor], vec![], 0).unwrap();
+        run(&mut sim, 2000);
+        sim.grains.body[0].velocity.x
+    };
+    assert!(
+        run_slide(None) < 0.0095,
+        "default μ = 0.5 must slow the grain"
+    );
+    assert!(
+        (run_slide(Some(0.0)) - 0.01).abs() < 1e-9,
+        "a frictionless pair keeps the speed"
+    );
+    let mut bad = config(1e-6, 1e8, 0.3, 0.0);
+    bad.pair_friction = vec![((0, 3), 0.2)];
+    assert!(
+        bad.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("pair_friction[0]")
+    );
 }

@@ -31,6 +31,7 @@ fn vtu_files_read_back_with_the_right_counts_and_tensors() {
         materials: vec![Material::new(1e8, 0.25, 2650.0).unwrap()],
         friction: 0.5,
         wall_friction: 0.5,
+        pair_friction: vec![],
         damping_ratio: 0.3,
         background_damping: 0.0,
         skin: 1e-4,
