@@ -58,6 +58,7 @@ fn scene(ellipsoids: bool, n: usize) -> Simulation {
         skin: 0.5e-3,
         solver: SolverOptions::default(),
         max_overlap_ratio: 0.3,
+        reorder_every: 0,
     };
     Simulation::new(config, grains, walls, vec![], 1).unwrap()
 }

@@ -33,6 +33,9 @@ pub struct EngineConfig {
     /// Watchdog: the run stops when an overlap exceeds this fraction of the grain's minor
     /// semi-axis.
     pub max_overlap_ratio: f64,
+    /// Reorder the grains by grid cell every this many Verlet rebuilds, for memory locality
+    /// (ids stay stable; 0 = never).
+    pub reorder_every: u64,
 }
 
 /// A plane wall.

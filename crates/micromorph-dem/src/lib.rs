@@ -27,7 +27,7 @@
 //!     dt: 1e-6, gravity: DVec3::new(0.0, 0.0, -9.81), law: Law::HertzMindlin,
 //!     materials: vec![Material::new(1e8, 0.25, 2650.0).unwrap()],
 //!     friction: 0.5, wall_friction: 0.5, pair_friction: vec![], damping_ratio: 0.3, background_damping: 0.0,
-//!     skin: 1e-4, solver: SolverOptions::default(), max_overlap_ratio: 0.2,
+//!     skin: 1e-4, solver: SolverOptions::default(), max_overlap_ratio: 0.2, reorder_every: 0,
 //! };
 //! let shape = Ellipsoid::new(DVec3::new(0.0, 0.0, 1.21e-3), DQuat::IDENTITY,
 //!                            DVec3::new(2e-3, 1.6e-3, 1.2e-3)).unwrap();

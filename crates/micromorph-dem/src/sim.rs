@@ -326,6 +326,101 @@ impl Simulation {
         PairParameters::new(&mats[m1], &mats[m2], mu, self.config.damping_ratio)
     }
 
+    /// Sorts the grains by grid cell (z, then y, then x; ties by current index, so the order is
+    /// deterministic) and permutes every per-grain array and the pair list with its histories to
+    /// match. Ids do not change.
+    pub fn reorder_by_cell(&mut self) {
+        let n = self.grains.len();
+        if n < 2 {
+            return;
+        }
+        let rmax = self
+            .grains
+            .semi_axes
+            .iter()
+            .map(|a| a.max_element())
+            .fold(0.0, f64::max);
+        let cell = 2.0 * rmax + self.config.skin;
+        let lo = self
+            .grains
+            .body
+            .iter()
+            .fold(DVec3::splat(f64::INFINITY), |m, b| m.min(b.position));
+        let hi = self
+            .grains
+            .body
+            .iter()
+            .fold(DVec3::splat(f64::NEG_INFINITY), |m, b| m.max(b.position));
+        let dims = ((hi - lo) / cell).floor() + DVec3::ONE;
+        let key = |x: DVec3| {
+            let c = ((x - lo) / cell).floor();
+            ((c.z * dims.y + c.y) * dims.x + c.x) as u64
+        };
+        let mut order: Vec<(u64, u32)> = self
+            .grains
+            .body
+            .iter()
+            .enumerate()
+            .map(|(k, b)| (key(b.position), k as u32))
+            .collect();
+        order.sort_unstable();
+        let perm: Vec<usize> = order.iter().map(|&(_, k)| k as usize).collect();
+        let mut inv = vec![0u32; n];
+        for (new, &old) in perm.iter().enumerate() {
+            inv[old] = new as u32;
+        }
+        let g = &self.grains;
+        self.grains = Grains {
+            id: perm.iter().map(|&k| g.id[k]).collect(),
+            semi_axes: perm.iter().map(|&k| g.semi_axes[k]).collect(),
+            material: perm.iter().map(|&k| g.material[k]).collect(),
+            body: perm.iter().map(|&k| g.body[k]).collect(),
+        };
+        let chunk = (self.walls.len() + self.bodies.len()).max(1);
+        let ext = std::mem::take(&mut self.ext_hist);
+        self.ext_hist = perm
+            .iter()
+            .flat_map(|&k| ext[k * chunk..(k + 1) * chunk].iter().copied())
+            .collect();
+        let reference = self.verlet.reference_positions();
+        let reference: Vec<DVec3> = if reference.len() == n {
+            perm.iter().map(|&k| reference[k]).collect()
+        } else {
+            Vec::new()
+        };
+        let mut remapped: Vec<((u32, u32), ContactHistory)> = self
+            .verlet
+            .pairs()
+            .iter()
+            .zip(&self.pair_hist)
+            .map(|(&(i, j), h)| {
+                let (a, b) = (inv[i as usize], inv[j as usize]);
+                let pair = if a < b { (a, b) } else { (b, a) };
+                // Swapping the pair's order flips its frame: body 1 ↔ body 2.
+                let h = if a < b {
+                    *h
+                } else {
+                    ContactHistory {
+                        tangential: -h.tangential,
+                        normal: -h.normal,
+                        ..*h
+                    }
+                };
+                (pair, h)
+            })
+            .collect();
+        remapped.sort_unstable_by_key(|(p, _)| *p);
+        let builds = self.verlet.builds();
+        self.verlet = VerletList::restore(
+            self.config.skin,
+            remapped.iter().map(|(p, _)| *p).collect(),
+            reference,
+            builds,
+        );
+        self.pair_hist = remapped.into_iter().map(|(_, h)| h).collect();
+        self.build_adjacency();
+    }
+
     /// Rebuilds the candidate pairs and carries every history across by a sorted merge.
     fn rebuild(&mut self, positions: &[DVec3]) {
         let radii: Vec<f64> = self
@@ -404,6 +499,13 @@ impl Simulation {
         for (k, b) in self.grains.body.iter().enumerate() {
             if let Err(e) = Ellipsoid::check_pose(b.position, b.orientation) {
                 return Err(self.unstable(format!("grain {}: {e}", self.grains.id[k])));
+            }
+        }
+        // Reorder for locality only just before a rebuild, so the pair list is rebuilt anyway.
+        if self.config.reorder_every > 0 && self.verlet.builds() % self.config.reorder_every == 0 {
+            let positions: Vec<DVec3> = self.grains.body.iter().map(|b| b.position).collect();
+            if self.verlet.needs_rebuild(&positions) {
+                self.reorder_by_cell();
             }
         }
         let placeholder = Ellipsoid::sphere(DVec3::ZERO, 1.0).expect("unit sphere");

@@ -24,6 +24,7 @@ fn config(dt: f64, young: f64, zeta: f64, alpha: f64) -> EngineConfig {
         skin: 2e-4,
         solver: SolverOptions::default(),
         max_overlap_ratio: 0.3,
+        reorder_every: 0,
     }
 }
 
@@ -65,7 +66,12 @@ fn run(sim: &mut Simulation, steps: usize) {
 
 #[test]
 fn deposition_is_bitwise_identical_for_one_and_two_threads() {
-    let make = || bed(2000, 0.06, config(2e-6, 5e7, 0.3, 0.0), 11);
+    // With reordering by cell at every rebuild, so the permutation is covered too.
+    let make = || {
+        let mut cfg = config(2e-6, 5e7, 0.3, 0.0);
+        cfg.reorder_every = 1;
+        bed(2000, 0.06, cfg, 11)
+    };
     let run_with = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -424,4 +430,46 @@ fn friction_per_material_pair_overrides_the_defaults() {
             .to_string()
             .contains("pair_friction[0]")
     );
+}
+
+#[test]
+fn reordering_by_cell_keeps_ids_and_physics() {
+    // The same deposition, its grains stored in reverse lattice order, with and without
+    // reordering: same ids, same places up to the round-off of a different summation order.
+    let spec = BedSpec {
+        count: 300,
+        min: DVec3::ZERO,
+        max: DVec3::new(0.04, 0.04, 1.0),
+        gradation: project_gradation(),
+        material: 0,
+        density: 2650.0,
+        jitter: 0.5,
+    };
+    let g = lattice_bed(&spec, &mut Rng::new(8)).unwrap();
+    let mut reversed = Grains::default();
+    for k in (0..g.len()).rev() {
+        reversed.push(g.id[k], g.semi_axes[k], g.material[k], g.body[k]);
+    }
+    let walls = || open_box(DVec3::ZERO, DVec3::new(0.04, 0.04, 1.0), 0).unwrap();
+    let mut plain = Simulation::new(
+        config(4e-6, 5e7, 0.3, 0.0),
+        reversed.clone(),
+        walls(),
+        vec![],
+        8,
+    )
+    .unwrap();
+    let mut cfg = config(4e-6, 5e7, 0.3, 0.0);
+    cfg.reorder_every = 1;
+    let mut sorted = Simulation::new(cfg, reversed, walls(), vec![], 8).unwrap();
+    run(&mut plain, 4000);
+    run(&mut sorted, 4000);
+    assert!(sorted.rebuilds() > 1);
+    assert_ne!(plain.grains.id, sorted.grains.id, "the order changed");
+    for (k, id) in sorted.grains.id.iter().enumerate() {
+        let j = plain.grains.id.iter().position(|x| x == id).unwrap();
+        let d = (sorted.grains.body[k].position - plain.grains.body[j].position).length();
+        assert!(d < 1e-6, "grain {id} moved {d:e} m apart");
+    }
+    assert_eq!(plain.contacts().len(), sorted.contacts().len());
 }

@@ -37,6 +37,7 @@ fn vtu_files_read_back_with_the_right_counts_and_tensors() {
         skin: 1e-4,
         solver: SolverOptions::default(),
         max_overlap_ratio: 0.3,
+        reorder_every: 0,
     };
     let mut grains = Grains::default();
     let axes = DVec3::new(2e-3, 1.6e-3, 1.2e-3);
