@@ -502,7 +502,12 @@ impl Simulation {
             }
         }
         // Reorder for locality only just before a rebuild, so the pair list is rebuilt anyway.
-        if self.config.reorder_every > 0 && self.verlet.builds() % self.config.reorder_every == 0 {
+        if self.config.reorder_every > 0
+            && self
+                .verlet
+                .builds()
+                .is_multiple_of(self.config.reorder_every)
+        {
             let positions: Vec<DVec3> = self.grains.body.iter().map(|b| b.position).collect();
             if self.verlet.needs_rebuild(&positions) {
                 self.reorder_by_cell();
