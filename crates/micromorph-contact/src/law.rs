@@ -200,6 +200,7 @@ fn transport(history: &ContactHistory, n: DVec3, twist: f64) -> DVec3 {
 /// evaluation (s; 0 for the first evaluation of a run, so pre-existing contacts start with an
 /// unloaded spring). The history is transported, incremented by the tangential relative
 /// displacement, capped by Coulomb, and reset when the bodies no longer overlap.
+#[inline]
 pub fn evaluate(
     law: Law,
     params: &PairParameters,

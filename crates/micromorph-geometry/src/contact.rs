@@ -228,6 +228,7 @@ fn delta_at(m1: &DMat3, m2: &DMat3, d: DVec3, n: DVec3) -> f64 {
 /// `warm_start` is the previous step's normal (from 1 to 2) for a persistent contact; `None`
 /// starts a new pair from the best of the centre line and the body axes. Exact spheres take the
 /// closed form [`sphere_sphere`](crate::sphere_sphere). Never panics; every field is finite.
+#[inline]
 pub fn ellipsoid_ellipsoid(
     e1: &Ellipsoid,
     e2: &Ellipsoid,
