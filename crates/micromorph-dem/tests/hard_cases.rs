@@ -162,7 +162,7 @@ fn dense_beds_of_near_spheres_and_of_elongated_grains_stay_finite() {
                 sim.stats.not_converged
             ),
             Err(DemError::Unstable { diagnosis, .. }) => {
-                assert!(diagnosis.contains("grain"), "{name}: {diagnosis}")
+                assert!(diagnosis.contains("grain"), "{name}: {diagnosis}");
             }
             Err(e) => panic!("{name}: {e}"),
         }
