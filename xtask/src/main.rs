@@ -7,6 +7,8 @@
 //! * `cargo xtask bench [--scene spheres|ellipsoids] [--n N] [--threads T] [--steps S]` —
 //!   whole-engine throughput in release mode (`benches/src/bin/throughput.rs`), one
 //!   `bench scene=… n=… threads=… particle_steps_per_s=…` line per scene.
+//! * `cargo xtask accuracy` — the contact kernel's tolerance and iteration-cap sweep against the
+//!   double-double reference (`benches/src/bin/accuracy.rs`), as a markdown table.
 
 use std::process::Command;
 
@@ -32,6 +34,8 @@ enum Task {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
     },
+    /// Speed against error of the contact kernel (tolerance and iteration-cap sweep).
+    Accuracy,
     /// Fuzz the contact kernel and report convergence statistics.
     FuzzGeometry {
         /// Number of random pairs (each solved cold, exact, and warm).
@@ -46,6 +50,7 @@ enum Task {
 fn main() -> anyhow::Result<()> {
     match Cli::parse().task {
         Task::Ci => ci(),
+        Task::Accuracy => cargo(&["run", "--release", "-p", "benches", "--bin", "accuracy"]),
         Task::Bench { args } => {
             let mut all = vec![
                 "run",
