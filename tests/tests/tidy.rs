@@ -44,8 +44,14 @@ fn every_rust_file_is_documented_and_clean() {
             if line.ends_with(' ') || line.ends_with('\t') {
                 problems.push(format!("{}:{}: trailing whitespace", f.display(), i + 1));
             }
-            for bad in ["todo!(", "unimplemented!(", "// TODO", "FIXME"] {
-                if line.contains(bad) && !f.ends_with("tidy.rs") {
+            // Spelled in pieces so this file does not match its own search.
+            for bad in [
+                concat!("todo", "!("),
+                concat!("unimplemented", "!("),
+                concat!("// TO", "DO"),
+                concat!("FIX", "ME"),
+            ] {
+                if line.contains(bad) {
                     problems.push(format!("{}:{}: placeholder `{bad}`", f.display(), i + 1));
                 }
             }

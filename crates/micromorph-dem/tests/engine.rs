@@ -2,31 +2,16 @@
 //! equilibrium, guards and bad inputs.
 
 use glam::{DQuat, DVec3};
-use micromorph_contact::{Law, Material};
+use micromorph_contact::Material;
 use micromorph_dem::{
     BedSpec, DemError, EngineConfig, Gradation, Grains, Simulation, Wall, check_time_step,
     lattice_bed, open_box, rng::Rng,
 };
-use micromorph_geometry::{Ellipsoid, Plane, SolverOptions};
+use micromorph_geometry::{Ellipsoid, Plane};
 use micromorph_integrator::{BodyFlags, RigidBody};
 
-fn config(dt: f64, young: f64, zeta: f64, alpha: f64) -> EngineConfig {
-    EngineConfig {
-        dt,
-        gravity: DVec3::new(0.0, 0.0, -9.81),
-        law: Law::HertzMindlin,
-        materials: vec![Material::new(young, 0.25, 2650.0).unwrap()],
-        friction: 0.5,
-        wall_friction: 0.5,
-        pair_friction: vec![],
-        damping_ratio: zeta,
-        background_damping: alpha,
-        skin: 2e-4,
-        solver: SolverOptions::default(),
-        max_overlap_ratio: 0.3,
-        reorder_every: 0,
-    }
-}
+mod common;
+use common::config;
 
 fn project_gradation() -> Gradation {
     Gradation {

@@ -2,30 +2,17 @@
 //! energy account intact or stops with a diagnosis naming the grains.
 
 use glam::{DQuat, DVec3};
-use micromorph_contact::{Law, Material};
 use micromorph_dem::{
     DemError, EngineConfig, Grains, KinematicBody, Simulation, Wall, check_time_step, open_box,
     rng::Rng,
 };
-use micromorph_geometry::{Ellipsoid, Plane, SolverOptions};
+use micromorph_geometry::{Ellipsoid, Plane};
 use micromorph_integrator::{BodyFlags, RigidBody};
 
+mod common;
+
 fn config(dt: f64, young: f64) -> EngineConfig {
-    EngineConfig {
-        dt,
-        gravity: DVec3::new(0.0, 0.0, -9.81),
-        law: Law::HertzMindlin,
-        materials: vec![Material::new(young, 0.25, 2650.0).unwrap()],
-        friction: 0.5,
-        wall_friction: 0.5,
-        pair_friction: vec![],
-        damping_ratio: 0.3,
-        background_damping: 0.0,
-        skin: 2e-4,
-        solver: SolverOptions::default(),
-        max_overlap_ratio: 0.3,
-        reorder_every: 0,
-    }
+    common::config(dt, young, 0.3, 0.0)
 }
 
 fn grain(grains: &mut Grains, id: u64, x: DVec3, q: DQuat, axes: DVec3) {

@@ -355,6 +355,35 @@ fn add_scaled(acc: &mut Tensor2, t: &Tensor2, s: f64) {
     }
 }
 
+/// Every face of every RVE, in a fixed order (RVEs x fastest, then axis, then the − face before
+/// the + face): (RVE index, axis, outward sign, area, whether it lies on the domain boundary Γ).
+fn rve_faces(grid: &Grid) -> impl Iterator<Item = (usize, usize, f64, f64, bool)> + '_ {
+    let n = grid.n;
+    let area = [
+        grid.h.y * grid.h.z,
+        grid.h.x * grid.h.z,
+        grid.h.x * grid.h.y,
+    ];
+    (0..n[2]).flat_map(move |iz| {
+        (0..n[1]).flat_map(move |iy| {
+            (0..n[0]).flat_map(move |ix| {
+                let idx = [ix, iy, iz];
+                let r = grid.index(idx);
+                (0..3).flat_map(move |axis| {
+                    [-1.0f64, 1.0].into_iter().map(move |sign| {
+                        let on_boundary = if sign < 0.0 {
+                            idx[axis] == 0
+                        } else {
+                            idx[axis] == n[axis] - 1
+                        };
+                        (r, axis, sign, area[axis], on_boundary)
+                    })
+                })
+            })
+        })
+    })
+}
+
 /// Which RVE a contact counts for and its weight in σ^Ω (1 both points in Ω, ½ one, 0 none),
 /// by `rule`; `None` when the rule needs surface points that are missing.
 fn assign(
@@ -585,37 +614,15 @@ pub fn homogenize(
 
     // Couple-stress divergence D_mk = Σ_f σ'_lk n_l a_f ξ_m.
     let mut divergence = [[0.0; 3]; 3];
-    let face_area = [
-        grid.h.y * grid.h.z,
-        grid.h.x * grid.h.z,
-        grid.h.x * grid.h.y,
-    ];
-    for iz in 0..n[2] {
-        for iy in 0..n[1] {
-            for ix in 0..n[0] {
-                let idx = [ix, iy, iz];
-                let rve = &rves[grid.index(idx)];
-                for (axis, area) in face_area.iter().enumerate() {
-                    for sign in [-1.0f64, 1.0] {
-                        let on_boundary = if sign < 0.0 {
-                            idx[axis] == 0
-                        } else {
-                            idx[axis] == n[axis] - 1
-                        };
-                        if options.faces == Faces::Neighbours
-                            || (options.faces == Faces::Boundary && !on_boundary)
-                        {
-                            continue;
-                        }
-                        // σ'_lk n_l with n = sign·e_axis, times a ξ_m.
-                        for mm in 0..3 {
-                            for k in 0..3 {
-                                divergence[mm][k] +=
-                                    rve.sigma_prime[axis][k] * sign * area * rve.xi[mm];
-                            }
-                        }
-                    }
-                }
+    for (r, axis, sign, area, on_boundary) in rve_faces(&grid) {
+        if options.faces == Faces::Neighbours || (options.faces == Faces::Boundary && !on_boundary)
+        {
+            continue;
+        }
+        let rve = &rves[r];
+        for mm in 0..3 {
+            for k in 0..3 {
+                divergence[mm][k] += rve.sigma_prime[axis][k] * sign * area * rve.xi[mm];
             }
         }
     }
@@ -654,20 +661,9 @@ pub fn homogenize(
     }
     // Σ_Γ σ'_lk n_l a: the traction part of the linear-momentum residual.
     let mut traction = DVec3::ZERO;
-    for iz in 0..n[2] {
-        for iy in 0..n[1] {
-            for ix in 0..n[0] {
-                let idx = [ix, iy, iz];
-                let rve = &rves[grid.index(idx)];
-                for (axis, area) in face_area.iter().enumerate() {
-                    if idx[axis] == 0 {
-                        traction -= DVec3::from_array(rve.sigma_prime[axis]) * *area;
-                    }
-                    if idx[axis] == n[axis] - 1 {
-                        traction += DVec3::from_array(rve.sigma_prime[axis]) * *area;
-                    }
-                }
-            }
+    for (r, axis, sign, area, on_boundary) in rve_faces(&grid) {
+        if on_boundary {
+            traction += DVec3::from_array(rves[r].sigma_prime[axis]) * (sign * area);
         }
     }
     let weight = gravity * total_rho_v(&rves);
