@@ -1,7 +1,8 @@
 //! Whole-engine throughput: particle-steps per second per core on dense beds.
 //!
 //! `cargo run --release -p benches --bin throughput -- [--scene spheres|ellipsoids] [--n N]
-//! [--threads T] [--steps S]` (or `cargo xtask bench`). Each scene is a dense, axis-aligned
+//! [--threads T] [--steps S] [--settled]` (or `cargo xtask bench`). `--settled` times a deposited
+//! bed instead of the lattice (built once, cached under `target/beds/`). Each scene is a dense, axis-aligned
 //! lattice of touching grains in an open box under gravity — every grain has its face neighbours
 //! in contact, so the cost per particle-step is the contact kernel plus the per-particle work, as
 //! in a settled bed. It ends with one line per scene:
@@ -63,6 +64,59 @@ fn scene(ellipsoids: bool, n: usize) -> Simulation {
     Simulation::new(config, grains, walls, vec![], 1).unwrap()
 }
 
+/// A deposited bed: `n` grains rained from a lattice into a square open box and settled under
+/// gravity at a softened modulus (E = 1e7 Pa, Δt = 1e-5 s; the cost per step does not depend on
+/// the modulus, only the step does). Cached as a checkpoint under `target/beds/` for reuse.
+fn settled(ellipsoids: bool, n: usize) -> Simulation {
+    use micromorph_dem::{BedSpec, Gradation, lattice_bed, rng::Rng, settle};
+    let gradation = if ellipsoids {
+        Gradation {
+            semi_axis: vec![2.5e-3, 2.3e-3, 2.0e-3, 1.5e-3, 1.0e-3],
+            fraction: vec![0.05, 0.20, 0.38, 0.27, 0.10],
+            ratio_b: 0.8,
+            ratio_c: 0.6,
+        }
+    } else {
+        // The peer benchmark's spheres: 16 radii 1.0…2.5 mm in equal numbers.
+        Gradation {
+            semi_axis: (0..16).map(|k| 1.0e-3 + 0.1e-3 * k as f64).collect(),
+            fraction: vec![1.0; 16],
+            ratio_b: 1.0,
+            ratio_c: 1.0,
+        }
+    };
+    // Box side for a bed about as tall as it is wide (the peer's 61 mm for 5000 spheres).
+    let side = 0.061 * (n as f64 / 5000.0).cbrt();
+    let mut config = scene(ellipsoids, 8).config;
+    config.materials = vec![Material::new(1e7, 0.25, 2650.0).unwrap()];
+    config.dt = 1e-5;
+    config.damping_ratio = 0.3;
+    config.reorder_every = 10;
+    let kind = if ellipsoids { "ellipsoids" } else { "spheres" };
+    let path = std::path::PathBuf::from(format!("target/beds/{kind}_{n}.ckpt"));
+    if let Ok(sim) = Simulation::read_checkpoint(config.clone(), &path) {
+        return sim;
+    }
+    let top = DVec3::new(side, side, 10.0);
+    let spec = BedSpec {
+        count: n,
+        min: DVec3::ZERO,
+        max: top,
+        gradation,
+        material: 0,
+        density: 2650.0,
+        jitter: 0.5,
+    };
+    let grains = lattice_bed(&spec, &mut Rng::new(7)).unwrap();
+    let walls = open_box(DVec3::ZERO, top, 0).unwrap();
+    let mut sim = Simulation::new(config, grains, walls, vec![], 7).unwrap();
+    let report = settle(&mut sim, 80_000, 1e-9, 0.05).unwrap();
+    eprintln!("  deposited {n} {kind}: {report:?}");
+    std::fs::create_dir_all("target/beds").unwrap();
+    sim.write_checkpoint(&path).unwrap();
+    sim
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let get = |key: &str| {
@@ -85,6 +139,7 @@ fn main() {
     let steps: usize = get("--steps")
         .map(|s| s.parse().expect("--steps S"))
         .unwrap_or(200);
+    let settled_beds = args.iter().any(|a| a == "--settled");
     for name in &scenes {
         for &n in &sizes {
             for &t in &threads {
@@ -93,7 +148,11 @@ fn main() {
                     .build()
                     .unwrap();
                 let (rate, contacts, narrow) = pool.install(|| {
-                    let mut sim = scene(*name == "ellipsoids", n);
+                    let mut sim = if settled_beds {
+                        settled(*name == "ellipsoids", n)
+                    } else {
+                        scene(*name == "ellipsoids", n)
+                    };
                     for _ in 0..20 {
                         sim.step().unwrap();
                     }
