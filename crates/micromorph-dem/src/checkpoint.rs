@@ -331,7 +331,7 @@ impl Simulation {
                 body.len() - r.at
             )));
         }
-        let mut sim = Simulation::new(config, grains, walls, bodies, 0)?;
+        let mut sim = Simulation::assemble(config, grains, walls, bodies, 0)?;
         sim.step = step;
         sim.time = time;
         sim.rng.state = rng;

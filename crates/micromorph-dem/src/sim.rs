@@ -189,6 +189,20 @@ impl Simulation {
         bodies: Vec<KinematicBody>,
         seed: u64,
     ) -> Result<Self, DemError> {
+        let mut sim = Self::assemble(config, grains, walls, bodies, seed)?;
+        sim.check_initial_overlaps()?;
+        Ok(sim)
+    }
+
+    /// Validates and builds the simulation without the initial-overlap check (a checkpoint's
+    /// state comes from a run, possibly one the watchdog stopped for an overlap).
+    pub(crate) fn assemble(
+        config: EngineConfig,
+        grains: Grains,
+        walls: Vec<Wall>,
+        bodies: Vec<KinematicBody>,
+        seed: u64,
+    ) -> Result<Self, DemError> {
         config.validate()?;
         let nm = config.materials.len();
         for (i, m) in grains.material.iter().enumerate() {
@@ -263,7 +277,6 @@ impl Simulation {
             scratch: Scratch::default(),
         };
         sim.body_forces = vec![DVec3::ZERO; sim.bodies.len()];
-        sim.check_initial_overlaps()?;
         Ok(sim)
     }
 

@@ -362,7 +362,10 @@ fn watchdog_stops_an_explosion_with_a_diagnosis() {
         "{msg}"
     );
     assert!(sim.grains.body.iter().all(|b| b.position.is_finite()));
-    assert!(!sim.checkpoint_bytes().is_empty());
+    // The stopped state checkpoints and reads back (for inspection or a resume at a smaller Δt).
+    let bytes = sim.checkpoint_bytes();
+    let back = Simulation::from_checkpoint(sim.config.clone(), &bytes).unwrap();
+    assert!(back.checkpoint_bytes() == bytes);
 }
 
 #[test]
