@@ -33,15 +33,11 @@ fn set() -> Set {
         planes: Vec::new(),
     };
     for _ in 0..PAIRS {
-        let (a1, a2) = (
-            samples::project_axes(&mut rng),
-            samples::project_axes(&mut rng),
-        );
-        let ell = a1.z.min(a2.z);
-        let rel = rng.log_range(1e-6, 1e-2);
-        let p = samples::touching_pair(&mut rng, a1, a2, rel * ell);
+        let sp = samples::stepped_pair(&mut rng);
+        let (p, moved, ell) = (sp.pair, sp.moved, sp.ell);
+        let (a1, a2) = (p.body1.semi_axes(), p.body2.semi_axes());
+        let rel = p.depth / ell;
         let before = ellipsoid_ellipsoid(&p.body1, &p.body2, None, &SolverOptions::default());
-        let moved = samples::nudge(&mut rng, &p.body2, 5e-4 * ell * rel.sqrt(), 1e-4);
         s.cold.push((p.body1, p.body2));
         s.warm.push((p.body1, moved, before.normal));
         let (r1, r2) = (a1.x, a2.x);

@@ -26,14 +26,8 @@ fn cases(n: usize) -> Vec<Case> {
     let mut rng = Rng::new(77);
     (0..n)
         .map(|_| {
-            let (a1, a2) = (
-                samples::project_axes(&mut rng),
-                samples::project_axes(&mut rng),
-            );
-            let ell = a1.z.min(a2.z);
-            let rel = rng.log_range(1e-6, 1e-2);
-            let p = samples::touching_pair(&mut rng, a1, a2, rel * ell);
-            let moved = samples::nudge(&mut rng, &p.body2, 5e-4 * ell * rel.sqrt(), 1e-4);
+            let sp = samples::stepped_pair(&mut rng);
+            let (p, moved, ell) = (sp.pair, sp.moved, sp.ell);
             let before = ellipsoid_ellipsoid(&p.body1, &p.body2, None, &SolverOptions::exact_gap());
             // The reference of the moved pair (the warm solve's target), in double-double.
             let r = reference::contact(&p.body1, &moved);

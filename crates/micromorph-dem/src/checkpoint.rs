@@ -180,16 +180,7 @@ impl Simulation {
         self.pair_hist.iter().for_each(|h| w.hist(h));
         w.u64(self.ext_hist.len() as u64);
         self.ext_hist.iter().for_each(|h| w.hist(h));
-        let e = &self.energy;
-        for x in [
-            e.kinetic,
-            e.rotational,
-            e.elastic,
-            e.gravitational,
-            e.dissipated,
-            e.work_by_bodies,
-            e.dissipated_pending,
-        ] {
+        for x in self.energy.to_array() {
             w.f64(x);
         }
         let s = &self.stats;
@@ -340,15 +331,7 @@ impl Simulation {
             pair_hist,
             ext_hist,
         )?;
-        sim.energy = EnergyLedger {
-            kinetic: e[0],
-            rotational: e[1],
-            elastic: e[2],
-            gravitational: e[3],
-            dissipated: e[4],
-            work_by_bodies: e[5],
-            dissipated_pending: e[6],
-        };
+        sim.energy = EnergyLedger::from_array(e);
         sim.stats = crate::SolverStats {
             solves: s[0],
             separated: s[1],

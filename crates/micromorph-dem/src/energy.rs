@@ -25,6 +25,32 @@ pub struct EnergyLedger {
 }
 
 impl EnergyLedger {
+    /// All fields in declaration order (the checkpoint layout).
+    pub fn to_array(&self) -> [f64; 7] {
+        [
+            self.kinetic,
+            self.rotational,
+            self.elastic,
+            self.gravitational,
+            self.dissipated,
+            self.work_by_bodies,
+            self.dissipated_pending,
+        ]
+    }
+
+    /// The inverse of [`EnergyLedger::to_array`].
+    pub fn from_array(e: [f64; 7]) -> Self {
+        EnergyLedger {
+            kinetic: e[0],
+            rotational: e[1],
+            elastic: e[2],
+            gravitational: e[3],
+            dissipated: e[4],
+            work_by_bodies: e[5],
+            dissipated_pending: e[6],
+        }
+    }
+
     /// `kinetic + rotational + elastic + gravitational + dissipated − work_by_bodies` (J).
     pub fn total(&self) -> f64 {
         self.kinetic + self.rotational + self.elastic + self.gravitational + self.dissipated

@@ -82,3 +82,24 @@ pub fn nudge(rng: &mut Rng, e: &Ellipsoid, dx: f64, dphi: f64) -> Ellipsoid {
     )
     .unwrap()
 }
+
+/// A touching pair of project grains and the same pair one DEM step later.
+#[derive(Clone, Copy, Debug)]
+pub struct SteppedPair {
+    /// The touching pair (overlap log-uniform in 1e-6…1e-2 of the minor semi-axis).
+    pub pair: Pair,
+    /// Body 2 after one step of relative motion (5e-4 ℓ √overlap of travel, 1e-4 rad).
+    pub moved: Ellipsoid,
+    /// The smallest semi-axis of the pair (m).
+    pub ell: f64,
+}
+
+/// Draws a [`SteppedPair`]: the fixture of the warm-start benches and accuracy sweep.
+pub fn stepped_pair(rng: &mut Rng) -> SteppedPair {
+    let (a1, a2) = (project_axes(rng), project_axes(rng));
+    let ell = a1.z.min(a2.z);
+    let rel = rng.log_range(1e-6, 1e-2);
+    let pair = touching_pair(rng, a1, a2, rel * ell);
+    let moved = nudge(rng, &pair.body2, 5e-4 * ell * rel.sqrt(), 1e-4);
+    SteppedPair { pair, moved, ell }
+}
