@@ -9,6 +9,9 @@
 //!   `bench scene=… n=… threads=… particle_steps_per_s=…` line per scene.
 //! * `cargo xtask accuracy` — the contact kernel's tolerance and iteration-cap sweep against the
 //!   double-double reference (`benches/src/bin/accuracy.rs`), as a markdown table.
+//! * `cargo xtask run-scenario pile|cavity [--preset quick|paper] [--out DIR] [-- ARGS…]` —
+//!   builds the driver in release mode and runs `configs/<scenario>[-quick].toml` into
+//!   `runs/<scenario>-<preset>/` (deposited beds cached in `target/beds/`).
 
 use std::process::Command;
 
@@ -36,6 +39,20 @@ enum Task {
     },
     /// Speed against error of the contact kernel (tolerance and iteration-cap sweep).
     Accuracy,
+    /// Run the pile or cavity scenario end to end (release build).
+    RunScenario {
+        /// `pile` or `cavity`.
+        scenario: String,
+        /// `quick` (~2k grains, a few minutes) or `paper` (~9k grains).
+        #[arg(long, default_value = "quick")]
+        preset: String,
+        /// Run folder (default: runs/<scenario>-<preset>).
+        #[arg(long)]
+        out: Option<String>,
+        /// More `micromorph run` arguments, e.g. `--threads 1 --set pile.speed=0.5`.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
     /// Fuzz the contact kernel and report convergence statistics.
     FuzzGeometry {
         /// Number of random pairs (each solved cold, exact, and warm).
@@ -64,6 +81,12 @@ fn main() -> anyhow::Result<()> {
             all.extend(args.iter().map(String::as_str));
             cargo(&all)
         }
+        Task::RunScenario {
+            scenario,
+            preset,
+            out,
+            args,
+        } => run_scenario(&scenario, &preset, out, &args),
         Task::FuzzGeometry { pairs, seed } => {
             let report = fuzz_geometry::run(pairs, seed);
             println!("{report}");
@@ -81,6 +104,74 @@ fn cargo(args: &[&str]) -> anyhow::Result<()> {
         .with_context(|| format!("cannot start {cargo}"))?;
     if !status.success() {
         bail!("`cargo {}` failed ({status})", args.join(" "));
+    }
+    Ok(())
+}
+
+fn run_scenario(
+    scenario: &str,
+    preset: &str,
+    out: Option<String>,
+    args: &[String],
+) -> anyhow::Result<()> {
+    if !["pile", "cavity"].contains(&scenario) {
+        bail!("scenario = \"{scenario}\": allowed are pile, cavity");
+    }
+    let config = match preset {
+        "quick" => format!("configs/{scenario}-quick.toml"),
+        "paper" => format!("configs/{scenario}.toml"),
+        _ => bail!("--preset {preset}: allowed are quick, paper"),
+    };
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .context("xtask lies in the workspace")?
+        .to_path_buf();
+    let out = out.unwrap_or_else(|| format!("runs/{scenario}-{preset}"));
+    std::env::set_current_dir(&root)?;
+    let mut all = vec![
+        "run",
+        "--release",
+        "-p",
+        "micromorph",
+        "--",
+        "run",
+        &config,
+        "--out",
+        &out,
+        "--bed-cache",
+        "target/beds",
+    ];
+    all.extend(args.iter().map(String::as_str));
+    cargo(&all)?;
+    let dir = root.join(&out);
+    println!("outputs in {}:", dir.display());
+    for (f, what) in [
+        (
+            "figure.png",
+            "the paper-style figure (mean and octahedral shear stress)",
+        ),
+        (
+            "stress.csv",
+            "stress histories, every measure and component",
+        ),
+        ("energy.csv", "energy account"),
+        (
+            if scenario == "pile" {
+                "pile.csv"
+            } else {
+                "cavity.csv"
+            },
+            "scenario log",
+        ),
+        ("particles.pvd", "ParaView: grains (Tensor Glyph) over time"),
+        ("contacts.pvd", "ParaView: contact network over time"),
+        (
+            "run.json",
+            "versions, seed, timings, throughput, solver statistics",
+        ),
+        ("config.toml", "the resolved config"),
+    ] {
+        println!("  {:<14} {what}", f);
     }
     Ok(())
 }

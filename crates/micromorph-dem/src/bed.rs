@@ -199,28 +199,55 @@ pub fn settle(
     kinetic_per_grain: f64,
     unbalanced: f64,
 ) -> Result<SettleReport, DemError> {
+    settle_observed(sim, max_steps, kinetic_per_grain, unbalanced, |_| {})
+}
+
+/// [`settle`] that calls `observe` after every step (progress; it may also change settings,
+/// e.g. switch on damping once the grains have landed).
+pub fn settle_observed(
+    sim: &mut Simulation,
+    max_steps: u64,
+    kinetic_per_grain: f64,
+    unbalanced: f64,
+    mut observe: impl FnMut(&mut Simulation),
+) -> Result<SettleReport, DemError> {
     let n = sim.grains.len().max(1) as f64;
+    let report = |sim: &Simulation, steps, settled| SettleReport {
+        steps,
+        kinetic_per_grain: (sim.energy.kinetic + sim.energy.rotational) / n,
+        unbalanced: sim.unbalanced_force_ratio(),
+        settled,
+    };
     let mut steps = 0;
     while steps < max_steps {
         sim.step()?;
         steps += 1;
+        observe(sim);
         if steps % 100 == 0 {
-            let ke = (sim.energy.kinetic + sim.energy.rotational) / n;
-            if ke < kinetic_per_grain && sim.unbalanced_force_ratio() < unbalanced {
-                return Ok(SettleReport {
-                    steps,
-                    kinetic_per_grain: ke,
-                    unbalanced: sim.unbalanced_force_ratio(),
-                    settled: true,
-                });
+            let r = report(sim, steps, true);
+            if r.kinetic_per_grain < kinetic_per_grain && r.unbalanced < unbalanced {
+                return Ok(r);
             }
         }
     }
-    let ke = (sim.energy.kinetic + sim.energy.rotational) / n;
-    Ok(SettleReport {
-        steps,
-        kinetic_per_grain: ke,
-        unbalanced: sim.unbalanced_force_ratio(),
-        settled: false,
-    })
+    Ok(report(sim, steps, false))
+}
+
+/// Height of a bed's free surface (m): the 98th percentile of the grain centre heights plus the
+/// mean minor semi-axis (settled grains lie with their shortest axis near vertical). The
+/// percentile ignores the odd grain that came to rest on top of the others.
+pub fn surface_height(grains: &Grains) -> f64 {
+    if grains.is_empty() {
+        return f64::NAN;
+    }
+    let mut z: Vec<f64> = grains.body.iter().map(|b| b.position.z).collect();
+    z.sort_by(f64::total_cmp);
+    let k = ((z.len() - 1) as f64 * 0.98).round() as usize;
+    let c = grains
+        .semi_axes
+        .iter()
+        .map(|a| a.min_element())
+        .sum::<f64>()
+        / grains.len() as f64;
+    z[k] + c
 }

@@ -52,7 +52,10 @@ pub mod rng;
 mod sim;
 pub mod vtk;
 
-pub use bed::{BedSpec, Gradation, SettleReport, lattice_bed, open_box, settle};
+pub use bed::{
+    BedSpec, Gradation, SettleReport, lattice_bed, open_box, settle, settle_observed,
+    surface_height,
+};
 pub use checkpoint::{FORMAT_VERSION, config_hash, fnv1a};
 pub use config::{DemError, EngineConfig, KinematicBody, Wall};
 pub use energy::{ENERGY_CSV_HEADER, EnergyLedger, SolverStats, energy_csv_row};

@@ -306,6 +306,75 @@ impl Simulation {
         Ok(())
     }
 
+    /// Replaces the settings between stages (e.g. deposition, then pile driving at another
+    /// damping); validated first. Contacts keep their history; the Verlet list is rebuilt when
+    /// the skin changes.
+    pub fn set_config(&mut self, config: EngineConfig) -> Result<(), DemError> {
+        config.validate()?;
+        let nm = config.materials.len();
+        let used = self.grains.material.iter().copied();
+        let used = used.chain(self.walls.iter().map(|w| w.material));
+        if let Some(m) = used
+            .chain(self.bodies.iter().map(|b| b.material))
+            .find(|&m| m >= nm)
+        {
+            return Err(DemError::Invalid(format!(
+                "materials: {nm} given, but material {m} is in use"
+            )));
+        }
+        if config.skin != self.config.skin {
+            let positions: Vec<DVec3> = self.grains.body.iter().map(|b| b.position).collect();
+            let radii: Vec<f64> = self
+                .grains
+                .semi_axes
+                .iter()
+                .map(|a| a.max_element())
+                .collect();
+            let old_pairs = self.verlet.pairs().to_vec();
+            let old_hist = std::mem::take(&mut self.pair_hist);
+            self.verlet = VerletList::new(config.skin);
+            self.config = config;
+            self.rebuild_from(&old_pairs, &old_hist, &positions, &radii);
+        } else {
+            self.config = config;
+        }
+        Ok(())
+    }
+
+    /// Adds a kinematic body to a running simulation (the pile, after deposition) and returns
+    /// its index in [`Simulation::bodies`]; its contact histories start empty.
+    pub fn add_body(&mut self, body: KinematicBody) -> Result<usize, DemError> {
+        if self.bodies.len() >= MAX_KINEMATIC {
+            return Err(DemError::Invalid(format!(
+                "kinematic bodies: at most {MAX_KINEMATIC} allowed"
+            )));
+        }
+        if body.material >= self.config.materials.len() {
+            return Err(DemError::Invalid(format!(
+                "kinematic body material = {}: only {} materials",
+                body.material,
+                self.config.materials.len()
+            )));
+        }
+        Ellipsoid::new(body.position, body.orientation, body.semi_axes)
+            .map_err(|e| DemError::Invalid(format!("kinematic body: {e}")))?;
+        let old = (self.walls.len() + self.bodies.len()).max(1);
+        let used = self.walls.len() + self.bodies.len();
+        let ext = std::mem::take(&mut self.ext_hist);
+        self.ext_hist = ext
+            .chunks(old)
+            .flat_map(|c| {
+                c[..used]
+                    .iter()
+                    .copied()
+                    .chain(std::iter::once(ContactHistory::default()))
+            })
+            .collect();
+        self.bodies.push(body);
+        self.body_forces.push(DVec3::ZERO);
+        Ok(self.bodies.len() - 1)
+    }
+
     /// Contacts active in the last step.
     pub fn contacts(&self) -> &[ContactRecord] {
         &self.records
@@ -444,7 +513,18 @@ impl Simulation {
             .collect();
         let old_pairs = self.verlet.pairs().to_vec();
         let old_hist = std::mem::take(&mut self.pair_hist);
-        self.verlet.build(positions, &radii);
+        self.rebuild_from(&old_pairs, &old_hist, positions, &radii);
+    }
+
+    /// Builds the pair list and carries the histories of `old_pairs` across by a sorted merge.
+    fn rebuild_from(
+        &mut self,
+        old_pairs: &[(u32, u32)],
+        old_hist: &[ContactHistory],
+        positions: &[DVec3],
+        radii: &[f64],
+    ) {
+        self.verlet.build(positions, radii);
         let pairs = self.verlet.pairs();
         let mut hist = vec![ContactHistory::default(); pairs.len()];
         let mut k = 0;

@@ -202,6 +202,20 @@ impl Pvd {
         }
     }
 
+    /// A collection that continues `entries` (time, file relative to the collection), as
+    /// returned by [`Pvd::entries`] — for a resumed run.
+    pub fn with_entries(path: &Path, entries: Vec<(f64, String)>) -> Self {
+        Pvd {
+            path: path.to_path_buf(),
+            entries,
+        }
+    }
+
+    /// The snapshots so far: (time in s, file relative to the collection).
+    pub fn entries(&self) -> &[(f64, String)] {
+        &self.entries
+    }
+
     /// Writes `snapshots/<stem>_<index>.vtu` next to the collection, adds it, rewrites the `.pvd`.
     pub fn add(
         &mut self,

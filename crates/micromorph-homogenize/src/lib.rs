@@ -49,6 +49,6 @@ pub use domain::{
     Particle, Rve, SampleInput, Stresses, Tensor2, Tensor3, Xi, homogenize,
 };
 pub use sampler::{
-    DomainSample, DomainSpec, MicroAcceleration, SECOND_ORDER, Sample, Sampler, THIRD_ORDER,
-    csv_header, csv_row,
+    DomainSample, DomainSpec, MicroAcceleration, SECOND_ORDER, Sample, Sampler, SamplerState,
+    THIRD_ORDER, csv_header, csv_row,
 };

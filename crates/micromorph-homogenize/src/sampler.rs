@@ -68,6 +68,18 @@ pub struct Sample {
     pub domains: Vec<DomainSample>,
 }
 
+/// What a [`Sampler`] carries between samples, for checkpoints (plain data).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SamplerState {
+    /// Per domain: the tracked grain ids (sorted) and the box padding below and above (m), or
+    /// `None` for a fixed domain or before the first sample.
+    pub tracks: Vec<Option<(Vec<u64>, DVec3, DVec3)>>,
+    /// Time (s) and per-domain, per-RVE ξ (m) of the last emitted sample.
+    pub previous: Option<(f64, Vec<Vec<DVec3>>)>,
+    /// Samples pushed so far.
+    pub count: usize,
+}
+
 #[derive(Clone, Debug)]
 struct Track {
     ids: HashSet<u64>,
@@ -243,6 +255,75 @@ impl Sampler {
         }
         self.current = Some(new);
         Ok(done)
+    }
+
+    /// Emits the pending sample now, with σ unavailable where it would need the next one, and
+    /// keeps its ξ for the next central difference. A run calls this where it writes a
+    /// checkpoint, so a resumed run ([`Sampler::restore`]) writes the same rows as an
+    /// uninterrupted one.
+    pub fn flush(&mut self) -> Vec<Sample> {
+        let Some(mut cur) = self.current.take() else {
+            return Vec::new();
+        };
+        for (d, spec) in cur.domains.iter_mut().zip(&self.specs) {
+            if spec.a_xi == MicroAcceleration::CentralDifference {
+                d.unavailable.push((
+                    "sigma".into(),
+                    "central difference of ξ is cut at a checkpoint".into(),
+                ));
+            }
+        }
+        self.previous = Some((cur.time, xis(&cur)));
+        vec![cur]
+    }
+
+    /// The state to save with a checkpoint, taken right after [`Sampler::flush`] (`None` while a
+    /// sample is pending).
+    pub fn state(&self) -> Option<SamplerState> {
+        if self.current.is_some() {
+            return None;
+        }
+        Some(SamplerState {
+            tracks: self
+                .tracks
+                .iter()
+                .map(|t| {
+                    t.as_ref().map(|t| {
+                        let mut ids: Vec<u64> = t.ids.iter().copied().collect();
+                        ids.sort_unstable();
+                        (ids, t.pad_lo, t.pad_hi)
+                    })
+                })
+                .collect(),
+            previous: self.previous.clone(),
+            count: self.count,
+        })
+    }
+
+    /// A sampler for `specs` continuing from a saved state (a resumed run).
+    pub fn restore(specs: Vec<DomainSpec>, state: SamplerState) -> Result<Self, HomogenizeError> {
+        let mut s = Sampler::new(specs)?;
+        if state.tracks.len() != s.specs.len() {
+            return Err(HomogenizeError::BadDomain(format!(
+                "saved sampler state has {} domains, the run {}",
+                state.tracks.len(),
+                s.specs.len()
+            )));
+        }
+        s.tracks = state
+            .tracks
+            .into_iter()
+            .map(|t| {
+                t.map(|(ids, pad_lo, pad_hi)| Track {
+                    ids: ids.into_iter().collect(),
+                    pad_lo,
+                    pad_hi,
+                })
+            })
+            .collect();
+        s.previous = state.previous;
+        s.count = state.count;
+        Ok(s)
     }
 
     /// Ends the series: returns the last sample (σ unavailable where it needs a next sample).

@@ -19,10 +19,11 @@ use std::path::Path;
 use anyhow::{Context, bail};
 use glam::DVec3;
 use micromorph_homogenize::{
-    BoundaryContact, Contact, ContactRule, DomainSample, DomainSpec, Faces, MicroAcceleration,
-    Options, Particle, SECOND_ORDER, Sample, SampleInput, Sampler, THIRD_ORDER, Xi, csv_header,
-    csv_row, scalars,
+    BoundaryContact, Contact, DomainSample, DomainSpec, Particle, SECOND_ORDER, Sample,
+    SampleInput, Sampler, THIRD_ORDER, csv_header, csv_row, scalars,
 };
+
+use crate::config::Switches;
 use serde::Deserialize;
 use serde_json::{Map, Value, json};
 
@@ -129,69 +130,18 @@ struct DomainFile {
     domain: Vec<DomainTable>,
 }
 
-fn choice<T: Copy>(key: &str, value: &str, allowed: &[(&str, T)]) -> anyhow::Result<T> {
-    allowed
-        .iter()
-        .find(|(name, _)| *name == value)
-        .map(|(_, v)| *v)
-        .with_context(|| {
-            let names: Vec<&str> = allowed.iter().map(|(n, _)| *n).collect();
-            format!(
-                "{key} = \"{value}\" is not allowed (allowed: {})",
-                names.join(", ")
-            )
-        })
-}
-
 impl DomainTable {
     /// The library's domain spec; every switch error names its key and the allowed values.
     pub fn to_spec(&self, path: &str) -> anyhow::Result<DomainSpec> {
-        let key = |k: &str| format!("{path}.{k}");
-        let options = Options {
-            faces: choice(
-                &key("faces"),
-                &self.faces,
-                &[
-                    ("boundary", Faces::Boundary),
-                    ("all", Faces::All),
-                    ("neighbours", Faces::Neighbours),
-                ],
-            )?,
-            xi: choice(
-                &key("xi"),
-                &self.xi,
-                &[
-                    ("particle-mean", Xi::ParticleMean),
-                    ("box-centre", Xi::BoxCentre),
-                    ("mass-centroid", Xi::MassCentroid),
-                ],
-            )?,
-            mass_centroid_centre: choice(
-                &key("centre"),
-                &self.centre,
-                &[("geometric", false), ("mass-centroid", true)],
-            )?,
-            contacts: choice(
-                &key("contacts"),
-                &self.contacts,
-                &[
-                    ("both-points-inside", ContactRule::BothPointsInside),
-                    ("contact-point", ContactRule::ContactPoint),
-                ],
-            )?,
+        let (options, a_xi) = Switches {
+            faces: &self.faces,
+            xi: &self.xi,
+            centre: &self.centre,
+            a_xi: &self.a_xi,
+            contacts: &self.contacts,
             boundary_contacts: self.boundary_contacts,
-        };
-        let a_xi = choice(
-            &key("a_xi"),
-            &self.a_xi,
-            &[
-                ("central-difference", MicroAcceleration::CentralDifference),
-                (
-                    "particle-acceleration",
-                    MicroAcceleration::ParticleAcceleration,
-                ),
-            ],
-        )?;
+        }
+        .resolve(path)?;
         for axis in 0..3 {
             let (lo, hi) = (self.min[axis], self.max[axis]);
             if !(lo.is_finite() && hi.is_finite()) || hi <= lo {

@@ -4,14 +4,17 @@
 //! * `contact --cases IN.json --out OUT.json` — batch ellipsoid contact geometry
 //!   (see [`contact_cmd`] for the file formats).
 //! * `homogenize --snapshot SNAP.json --domain DOMAIN.toml --out OUT.json [--csv stress.csv]` —
-//!   micromorphic stresses of DEM snapshots (see [`homogenize_cmd`]).
+//!   micromorphic stresses of DEM snapshots (see `micromorph::homogenize_cmd`).
+//! * `run CONFIG [--out DIR] [--threads N] [--set key.path=value]…` — a scenario end to end.
+//! * `check CONFIG [--set …]` — validate and print Δt margins, grain count, memory estimate.
+//! * `resume CHECKPOINT [--threads N]` — continue a run from `RUN/checkpoints/*.ckpt`.
 
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
-
-mod contact_cmd;
-mod homogenize_cmd;
+use micromorph::config::Config;
+use micromorph::run::{RunOptions, Status};
+use micromorph::{contact_cmd, homogenize_cmd, run};
 
 /// micromorph: ellipsoid DEM and micromorphic homogenization.
 #[derive(Parser)]
@@ -47,6 +50,61 @@ enum Command {
         #[arg(long)]
         csv: Option<PathBuf>,
     },
+    /// Run a scenario config (configs/*.toml) end to end.
+    Run {
+        /// The config file.
+        config: PathBuf,
+        /// Run folder (default: runs/<config name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: the config's `threads`, 0 = one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Override a key: --set pile.speed=0.5 (repeatable).
+        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+        overrides: Vec<String>,
+        /// Folder of cached deposited beds.
+        #[arg(long)]
+        bed_cache: Option<PathBuf>,
+        /// No progress output.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Validate a config and print its derived quantities.
+    Check {
+        /// The config file.
+        config: PathBuf,
+        /// Override a key (repeatable).
+        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+        overrides: Vec<String>,
+    },
+    /// Continue a run from one of its checkpoints.
+    Resume {
+        /// RUN/checkpoints/<name>.ckpt
+        checkpoint: PathBuf,
+        /// Worker threads.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress output.
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+fn report(summary: &run::RunSummary) {
+    match summary.status {
+        Status::Finished => eprintln!(
+            "finished: {} grains, {} steps, {:.3e} particle-steps/s -> {}",
+            summary.grains,
+            summary.steps,
+            summary.particle_steps_per_s,
+            summary.out.display()
+        ),
+        Status::Interrupted => {
+            eprintln!("outputs so far in {}", summary.out.display());
+            std::process::exit(130);
+        }
+    }
 }
 
 fn main() -> anyhow::Result<()> {
@@ -71,6 +129,47 @@ fn main() -> anyhow::Result<()> {
         } => {
             let n = homogenize_cmd::run(&snapshot, &domain, &out, csv.as_deref())?;
             eprintln!("{n} samples -> {}", out.display());
+            Ok(())
+        }
+        Command::Run {
+            config,
+            out,
+            threads,
+            overrides,
+            bed_cache,
+            quiet,
+        } => {
+            let cfg = Config::read(&config, &overrides)?;
+            let out = out.unwrap_or_else(|| {
+                let stem = config.file_stem().unwrap_or_default();
+                PathBuf::from("runs").join(stem)
+            });
+            let opts = RunOptions {
+                out,
+                threads,
+                bed_cache,
+                quiet,
+            };
+            report(&run::run(&cfg, &opts)?);
+            Ok(())
+        }
+        Command::Check { config, overrides } => {
+            let cfg = Config::read(&config, &overrides)?;
+            print!("{}", run::check(&cfg)?);
+            println!("{}: valid", config.display());
+            Ok(())
+        }
+        Command::Resume {
+            checkpoint,
+            threads,
+            quiet,
+        } => {
+            let opts = RunOptions {
+                threads,
+                quiet,
+                ..Default::default()
+            };
+            report(&run::resume(&checkpoint, &opts)?);
             Ok(())
         }
     }

@@ -1,0 +1,170 @@
+//! `figure.png`: the paper's Figs. 5/6 from a `stress.csv` — two panels, mean stress and
+//! octahedral shear stress against time, for the six measures (i) s, (ii) σ, (iii) σ without
+//! ρω, (iv) σ without ρω and ρℓ, (v) the couple stress normalised by |ξ| (−|p^c| and τ^c
+//! plotted), (vi) σ^Ω. Tension positive, so compression plots negative. Drawn with plotters
+//! and a bundled font (DejaVu Sans), so no system fonts are needed.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+/// The curves: label, CSV measure name, sign applied to the `.mean` column.
+const CURVES: [(&str, &str, f64); 6] = [
+    ("(i) s", "s", 1.0),
+    ("(ii) σ", "sigma", 1.0),
+    ("(iii) σ without ρω", "sigma_no_inertia", 1.0),
+    (
+        "(iv) σ without ρω, ρℓ",
+        "sigma_no_inertia_no_body_couple",
+        1.0,
+    ),
+    ("(v) m / |ξ|  (−|p^c|, τ^c)", "m_normalised", -1.0),
+    ("(vi) σ^Ω", "sigma_omega", 1.0),
+];
+
+const COLOURS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(23, 23, 23),
+];
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // The bytes are bundled and valid; a failure would only lose the text.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// A time series per curve and panel: `(time, value)` with empty cells skipped.
+pub struct Series {
+    /// `[curve][point]` of the mean-stress panel (Pa).
+    pub mean: Vec<Vec<(f64, f64)>>,
+    /// `[curve][point]` of the octahedral-shear panel (Pa).
+    pub oct: Vec<Vec<(f64, f64)>>,
+}
+
+/// Reads the six curves of `domain` from a stress.csv.
+pub fn read_series(csv: &Path, domain: &str) -> anyhow::Result<Series> {
+    let text =
+        std::fs::read_to_string(csv).with_context(|| format!("cannot read {}", csv.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .context("empty stress.csv")?
+        .split(',')
+        .collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .with_context(|| format!("{}: no column {name}", csv.display()))
+    };
+    let cols: Vec<(usize, usize, f64)> = CURVES
+        .iter()
+        .map(|(_, m, sign)| {
+            Ok((
+                col(&format!("{domain}.{m}.mean"))?,
+                col(&format!("{domain}.{m}.oct"))?,
+                *sign,
+            ))
+        })
+        .collect::<anyhow::Result<_>>()?;
+    let mut s = Series {
+        mean: vec![Vec::new(); CURVES.len()],
+        oct: vec![Vec::new(); CURVES.len()],
+    };
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let Some(t) = cells.first().and_then(|c| c.parse::<f64>().ok()) else {
+            continue;
+        };
+        for (k, (m, o, sign)) in cols.iter().enumerate() {
+            if let Some(v) = cells.get(*m).and_then(|c| c.parse::<f64>().ok()) {
+                s.mean[k].push((t, sign * v));
+            }
+            if let Some(v) = cells.get(*o).and_then(|c| c.parse::<f64>().ok()) {
+                s.oct[k].push((t, v));
+            }
+        }
+    }
+    Ok(s)
+}
+
+fn range(curves: &[Vec<(f64, f64)>]) -> (f64, f64, f64, f64) {
+    let pts = curves.iter().flatten();
+    let (mut t0, mut t1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &(t, y) in pts {
+        t0 = t0.min(t);
+        t1 = t1.max(t);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if t1 <= t0 {
+        t1 = t0 + 1e-6;
+    }
+    let pad = 0.05 * (y1 - y0).max(1e-9);
+    (t0, t1, y0 - pad, y1 + pad)
+}
+
+/// Draws `figure.png` from `csv` for `domain` with a title.
+pub fn draw(csv: &Path, domain: &str, title: &str, png: &Path) -> anyhow::Result<()> {
+    register_font();
+    let s = read_series(csv, domain)?;
+    if s.mean.iter().all(Vec::is_empty) {
+        bail!("{}: no samples to plot", csv.display());
+    }
+    let root = BitMapBackend::new(png, (1400, 620)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 26))?;
+    let panels = root.split_evenly((1, 2));
+    for (panel, (curves, label, legend_at)) in panels.iter().zip([
+        (&s.mean, "mean stress (Pa)", SeriesLabelPosition::LowerLeft),
+        (
+            &s.oct,
+            "octahedral shear stress (Pa)",
+            SeriesLabelPosition::UpperRight,
+        ),
+    ]) {
+        let (t0, t1, y0, y1) = range(curves);
+        let mut chart = ChartBuilder::on(panel)
+            .margin(14)
+            .x_label_area_size(44)
+            .y_label_area_size(86)
+            .build_cartesian_2d(t0..t1, y0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc(label)
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 17))
+            .y_label_formatter(&|v| format!("{v:.3e}"))
+            .draw()?;
+        for (k, c) in curves.iter().enumerate() {
+            let colour = COLOURS[k];
+            chart
+                .draw_series(LineSeries::new(c.iter().copied(), colour.stroke_width(2)))?
+                .label(CURVES[k].0)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(3))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .position(legend_at)
+            .draw()?;
+    }
+    root.present()
+        .with_context(|| format!("cannot write {}", png.display()))?;
+    Ok(())
+}
