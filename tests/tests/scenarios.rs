@@ -188,37 +188,36 @@ fn cavity_expansion_reproduces_the_papers_trends_and_resumes_exactly() {
     let end = mean_of(s[n - 20..].iter().copied());
     let contacts_end = mean_of(contacts[n - 20..].iter().copied());
     assert!(end < 0.0, "settled mean stress {end} Pa");
-    // Contacts and every mean stress go to near zero around the top of the throw …
-    let (k_min, c_min) = contacts
-        .iter()
-        .copied()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .unwrap();
+    // The throw: the samples where the domain has lost most of its contacts (fewer than a
+    // fifth of the settled count). It must happen, early, and mid-air every measure built from
+    // contact forces is near zero: the median |mean stress| stays under a third of the settled
+    // one. (σ keeps its ρℓ term, the gravity couple, which does not vanish in flight.)
+    let throw: Vec<usize> = (1..n)
+        .filter(|&k| contacts[k] < 0.2 * contacts_end)
+        .collect();
+    assert!(throw.len() >= 5, "the domain never lost its contacts");
+    let t_throw = time[throw[throw.len() / 2]];
     assert!(
-        c_min <= 0.15 * contacts[0].min(contacts_end),
-        "fewest contacts {c_min}; {} at the start, {contacts_end} at the end",
-        contacts[0]
+        t_throw > 0.0 && t_throw < 0.05,
+        "the throw is centred at t = {t_throw} s"
     );
-    assert!(
-        time[k_min] > 0.0 && time[k_min] < 0.05,
-        "at t = {} s",
-        time[k_min]
-    );
-    // (Every measure built from contact forces; σ keeps its ρℓ term, the gravity couple, which
-    // does not vanish in flight.)
+    let median = |v: &[f64]| {
+        let mut a: Vec<f64> = throw.iter().map(|&k| v[k].abs()).collect();
+        a.sort_by(f64::total_cmp);
+        a[a.len() / 2]
+    };
     for (name, v) in [("s", s), ("σ^Ω", omega), ("σ(no ρω, ρℓ)", bare)] {
-        let near = v[k_min].abs();
+        let mid_air = median(v);
         assert!(
-            near < 0.2 * end.abs(),
-            "{name} at the top of the throw: {near} Pa (settled {end} Pa)"
+            mid_air < end.abs() / 3.0,
+            "{name} in the throw: median {mid_air} Pa (settled {end} Pa)"
         );
     }
     // … and compression rebuilds on settling.
     assert!(
-        end.abs() > 5.0 * s[k_min].abs(),
-        "settled {end} Pa against {} Pa at the top",
-        s[k_min]
+        end.abs() > 2.5 * median(s),
+        "settled {end} Pa against {} Pa in the throw",
+        median(s)
     );
     // s ≈ σ^Ω (little shearing): their octahedral stresses agree on average.
     let so = &stress["domain.s.oct"];
@@ -226,16 +225,14 @@ fn cavity_expansion_reproduces_the_papers_trends_and_resumes_exactly() {
     let rel =
         mean_of((0..n).map(|k| (so[k] - oo[k]).abs())) / mean_of(so.iter().copied()).max(1e-12);
     assert!(rel < 0.15, "mean |Δ oct| / oct = {rel}");
-    // σ differs from σ without ρω and ρℓ while the grains fly (launch to landing).
-    let landing = (k_min..n)
-        .find(|&k| contacts[k] > 0.5 * contacts_end)
-        .unwrap_or(n);
-    let change = (1..landing)
-        .map(|k| (sigma[k] - bare[k]).abs())
+    // σ differs from σ without ρω and ρℓ while the grains fly.
+    let change = throw
+        .iter()
+        .map(|&k| (sigma[k] - bare[k]).abs())
         .fold(0.0, f64::max);
     assert!(
         change > 0.1 * end.abs(),
-        "largest |σ − σ(no ρω, ρℓ)| = {change} Pa (settled |s| = {} Pa)",
+        "largest |σ − σ(no ρω, ρℓ)| in the throw = {change} Pa (settled |s| = {} Pa)",
         end.abs()
     );
 

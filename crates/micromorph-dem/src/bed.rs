@@ -183,38 +183,51 @@ pub fn lattice_bed(spec: &BedSpec, rng: &mut Rng) -> Result<Grains, DemError> {
 pub struct SettleReport {
     /// Steps taken.
     pub steps: u64,
-    /// Mean kinetic energy per grain at the end (J).
-    pub kinetic_per_grain: f64,
+    /// Largest kinetic energy (translation + rotation) of any grain at the end (J).
+    pub max_kinetic: f64,
     /// Unbalanced-force ratio at the end.
     pub unbalanced: f64,
     /// True when both thresholds were met before `max_steps`.
     pub settled: bool,
 }
 
-/// Steps until the mean kinetic energy per grain is below `kinetic_per_grain` (J) and the
-/// unbalanced-force ratio below `unbalanced` (checked every 100 steps), or `max_steps`.
+/// Largest kinetic energy of any grain (J), from the half-step velocities.
+fn max_kinetic(sim: &Simulation) -> f64 {
+    sim.grains
+        .body
+        .iter()
+        .map(|b| {
+            let w = b.angular_velocity;
+            0.5 * (b.mass * b.velocity.length_squared() + w.dot(b.angular_momentum_world))
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Steps until every grain's kinetic energy is below `max_kinetic` (J) and the unbalanced-force
+/// ratio below `unbalanced` (checked every 100 steps), or `max_steps`. Every grain, not the
+/// mean: a grain still in the air fails it, even when it sinks slowly through heavy damping.
 pub fn settle(
     sim: &mut Simulation,
     max_steps: u64,
-    kinetic_per_grain: f64,
+    max_kinetic: f64,
     unbalanced: f64,
 ) -> Result<SettleReport, DemError> {
-    settle_observed(sim, max_steps, kinetic_per_grain, unbalanced, |_| {})
+    settle_observed(sim, max_steps, max_kinetic, unbalanced, |_| true)
 }
 
 /// [`settle`] that calls `observe` after every step (progress; it may also change settings,
-/// e.g. switch on damping once the grains have landed).
+/// e.g. switch on damping once the grains have landed). `observe` returning `false` stops the
+/// deposition there (the report then has `settled == false`).
 pub fn settle_observed(
     sim: &mut Simulation,
     max_steps: u64,
-    kinetic_per_grain: f64,
+    max_kinetic_limit: f64,
     unbalanced: f64,
-    mut observe: impl FnMut(&mut Simulation),
+    mut observe: impl FnMut(&mut Simulation) -> bool,
 ) -> Result<SettleReport, DemError> {
-    let n = sim.grains.len().max(1) as f64;
     let report = |sim: &Simulation, steps, settled| SettleReport {
         steps,
-        kinetic_per_grain: (sim.energy.kinetic + sim.energy.rotational) / n,
+        max_kinetic: max_kinetic(sim),
         unbalanced: sim.unbalanced_force_ratio(),
         settled,
     };
@@ -222,10 +235,12 @@ pub fn settle_observed(
     while steps < max_steps {
         sim.step()?;
         steps += 1;
-        observe(sim);
+        if !observe(sim) {
+            return Ok(report(sim, steps, false));
+        }
         if steps % 100 == 0 {
             let r = report(sim, steps, true);
-            if r.kinetic_per_grain < kinetic_per_grain && r.unbalanced < unbalanced {
+            if r.max_kinetic < max_kinetic_limit && r.unbalanced < unbalanced {
                 return Ok(r);
             }
         }

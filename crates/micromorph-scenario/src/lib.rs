@@ -230,7 +230,7 @@ mod tests {
     #[test]
     fn settled_bed_weight_reaches_the_floor() {
         let mut sim = bed(40).build(config(), 9).unwrap();
-        let r = settle(&mut sim, 60_000, 1e-10, 0.02).unwrap();
+        let r = settle(&mut sim, 60_000, 1e-8, 0.02).unwrap();
         assert!(r.settled, "{r:?}");
         let snap = Snapshot::of(&sim);
         let up: f64 = snap.boundary.iter().map(|c| c.force.z).sum();

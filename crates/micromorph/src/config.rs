@@ -118,15 +118,17 @@ pub struct DepositConfig {
     /// Background viscous damping α (1/s).
     #[serde(default)]
     pub background_damping: f64,
-    /// Background damping (1/s) switched on after 1.2 × the free-fall time of the lattice's top
-    /// grain, when the grains have landed, to bring the bed to rest sooner (0 = off). The rest
-    /// state is a static equilibrium, so it does not depend on this value.
+    /// Spin damping (1/s) switched on after 1.2 × the free-fall time of the lattice's top grain,
+    /// when the grains have landed: every grain's angular momentum decays at this rate. The
+    /// contact law has no rolling resistance, so without it a grain rolling in a cage of
+    /// neighbours keeps rolling and the bed never comes to rest (0 = off). The rest state is a
+    /// static equilibrium, so it does not depend on this value.
     #[serde(default)]
-    pub settle_damping: f64,
+    pub spin_damping: f64,
     /// Longest deposition (s); a bed not at rest by then is used with a warning in run.json.
     pub max_time: f64,
-    /// At rest: mean kinetic energy per grain below this (J) …
-    pub kinetic_per_grain: f64,
+    /// At rest: the kinetic energy of every grain below this (J) …
+    pub max_kinetic: f64,
     /// … and the unbalanced-force ratio below this.
     pub unbalanced: f64,
 }
@@ -637,18 +639,14 @@ impl Config {
             }
         }
         positive("deposit.max_time", self.deposit.max_time, " s")?;
-        let sd = self.deposit.settle_damping;
+        let sd = self.deposit.spin_damping;
         if !(sd >= 0.0 && sd * self.deposit.dt <= 2.0) {
             bail!(
-                "deposit.settle_damping = {sd} 1/s: must lie in [0, 2/dt] = [0, {}]",
+                "deposit.spin_damping = {sd} 1/s: must lie in [0, 2/dt] = [0, {}]",
                 2.0 / self.deposit.dt
             );
         }
-        positive(
-            "deposit.kinetic_per_grain",
-            self.deposit.kinetic_per_grain,
-            " J",
-        )?;
+        positive("deposit.max_kinetic", self.deposit.max_kinetic, " J")?;
         positive("deposit.unbalanced", self.deposit.unbalanced, "")?;
         positive("drive.duration", self.drive.duration, " s")?;
         match (&self.pile, &self.cavity) {

@@ -256,38 +256,38 @@ fn deposited_bed(
     let mut progress = Progress::new("deposit", max_steps, config.output.log_every, opts.quiet);
     let start = Instant::now();
     let mut done = 0;
-    let mut damped = config.deposit.settle_damping == 0.0;
     let mut landed_at = None;
     let result = settle_observed(
         &mut sim,
         max_steps,
-        config.deposit.kinetic_per_grain,
+        config.deposit.max_kinetic,
         config.deposit.unbalanced,
         |s| {
             done += 1;
-            // Damping goes on once the top grain has had time to land.
-            if !damped && done >= fall_steps {
-                s.config.background_damping = config.deposit.settle_damping;
-                damped = true;
-                landed_at = Some(done);
+            // Spin damping once the top grain has had time to land (implicit, like the
+            // background damping: L ← L/(1 + αΔt)).
+            if done >= fall_steps && config.deposit.spin_damping > 0.0 {
+                landed_at.get_or_insert(done);
+                let f = 1.0 / (1.0 + config.deposit.spin_damping * config.deposit.dt);
+                for b in &mut s.grains.body {
+                    b.angular_momentum_world *= f;
+                    b.angular_velocity *= f;
+                }
             }
             let n = s.grains.len().max(1) as f64;
             let extra = format!(
-                ", kinetic/grain {:.1e} J, unbalanced {:.3}",
+                ", mean kinetic {:.1e} J, unbalanced {:.3}",
                 (s.energy.kinetic + s.energy.rotational) / n,
                 s.unbalanced_force_ratio()
             );
             progress.update(done, s.time, &extra);
-            if INTERRUPTED.load(Ordering::SeqCst) {
-                // settle has no stop hook: make the bed "unstable" is wrong, so just exit.
-                eprintln!("\ninterrupted during deposition: nothing to resume, no bed cached");
-                std::process::exit(130);
-            }
+            !INTERRUPTED.load(Ordering::SeqCst)
         },
     );
+    if INTERRUPTED.load(Ordering::SeqCst) {
+        bail!("interrupted during deposition: no bed was cached and there is nothing to resume");
+    }
     progress.finish();
-    // The cached bed carries the deposition settings it is keyed by.
-    sim.config.background_damping = config.deposit.background_damping;
     let report = match result {
         Ok(r) => r,
         Err(e) => {
@@ -305,9 +305,9 @@ fn deposited_bed(
         "deposit".into(),
         json!({
             "steps": report.steps,
-            "settle_damping_from_step": landed_at,
+            "spin_damping_from_step": landed_at,
             "settled": report.settled,
-            "kinetic_per_grain_J": report.kinetic_per_grain,
+            "max_kinetic_J": report.max_kinetic,
             "unbalanced_force_ratio": report.unbalanced,
             "wall_s": wall,
             "particle_steps_per_s": (report.steps as f64 * sim.grains.len() as f64) / wall.max(1e-9),
@@ -316,8 +316,8 @@ fn deposited_bed(
     info.insert("bed_cache_hit".into(), json!(false));
     if !report.settled {
         eprintln!(
-            "warning: the bed did not come to rest within deposit.max_time = {} s (kinetic energy per grain {:e} J, unbalanced-force ratio {:.3}); continuing with it",
-            config.deposit.max_time, report.kinetic_per_grain, report.unbalanced
+            "warning: the bed did not come to rest within deposit.max_time = {} s (largest grain kinetic energy {:e} J, unbalanced-force ratio {:.3}); continuing with it",
+            config.deposit.max_time, report.max_kinetic, report.unbalanced
         );
     }
     if config.bed.cache {
