@@ -182,9 +182,10 @@ fn cavity_expansion_reproduces_the_papers_trends_and_resumes_exactly() {
     let sigma = &stress["domain.sigma.mean"];
     let bare = &stress["domain.sigma_no_inertia_no_body_couple.mean"];
 
-    // The first samples hold the launch itself (dashpots at 5 m/s); the reference is the bed
-    // settled again at the end.
+    // The first sample is the bed at rest under gravity (the cluster is launched after it);
+    // the next few hold the launch itself (dashpots at 5 m/s).
     let n = s.len();
+    assert!(s[0] < 0.0, "the bed at rest is in compression: {} Pa", s[0]);
     let end = mean_of(s[n - 20..].iter().copied());
     let contacts_end = mean_of(contacts[n - 20..].iter().copied());
     assert!(end < 0.0, "settled mean stress {end} Pa");
@@ -209,8 +210,9 @@ fn cavity_expansion_reproduces_the_papers_trends_and_resumes_exactly() {
     for (name, v) in [("s", s), ("σ^Ω", omega), ("σ(no ρω, ρℓ)", bare)] {
         let mid_air = median(v);
         assert!(
-            mid_air < end.abs() / 3.0,
-            "{name} in the throw: median {mid_air} Pa (settled {end} Pa)"
+            mid_air < end.abs() / 3.0 && mid_air < s[0].abs() / 5.0,
+            "{name} in the throw: median {mid_air} Pa (at rest {} Pa, settled {end} Pa)",
+            s[0]
         );
     }
     // … and compression rebuilds on settling.

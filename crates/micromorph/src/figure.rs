@@ -98,20 +98,25 @@ pub fn read_series(csv: &Path, domain: &str) -> anyhow::Result<Series> {
     Ok(s)
 }
 
-fn range(curves: &[Vec<(f64, f64)>]) -> (f64, f64, f64, f64) {
-    let pts = curves.iter().flatten();
-    let (mut t0, mut t1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for &(t, y) in pts {
-        t0 = t0.min(t);
-        t1 = t1.max(t);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
+/// Axis ranges: all of the time, and the values between the 0.5 % and 99.5 % quantiles (a
+/// launch or impact spike of a few samples would otherwise flatten the rest); `true` when that
+/// cut off any point.
+fn range(curves: &[Vec<(f64, f64)>]) -> (f64, f64, f64, f64, bool) {
+    let mut ys: Vec<f64> = curves.iter().flatten().map(|p| p.1).collect();
+    if ys.is_empty() {
+        return (0.0, 1.0, -1.0, 1.0, false);
     }
-    if t1 <= t0 {
-        t1 = t0 + 1e-6;
-    }
-    let pad = 0.05 * (y1 - y0).max(1e-9);
-    (t0, t1, y0 - pad, y1 + pad)
+    ys.sort_by(f64::total_cmp);
+    let (t0, t1) = curves
+        .iter()
+        .flatten()
+        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+    let t1 = if t1 > t0 { t1 } else { t0 + 1e-6 };
+    let q = |f: f64| ys[((ys.len() - 1) as f64 * f).round() as usize];
+    let (lo, hi) = (q(0.005), q(0.995));
+    let clipped = lo > ys[0] || hi < ys[ys.len() - 1];
+    let pad = 0.08 * (hi - lo).max(1e-9);
+    (t0, t1, lo - pad, hi + pad, clipped)
 }
 
 /// Draws `figure.png` from `csv` for `domain` with a title.
@@ -133,7 +138,12 @@ pub fn draw(csv: &Path, domain: &str, title: &str, png: &Path) -> anyhow::Result
             SeriesLabelPosition::UpperRight,
         ),
     ]) {
-        let (t0, t1, y0, y1) = range(curves);
+        let (t0, t1, y0, y1, clipped) = range(curves);
+        let label = if clipped {
+            format!("{label}, clipped to 0.5–99.5 % of the samples")
+        } else {
+            label.to_string()
+        };
         let mut chart = ChartBuilder::on(panel)
             .margin(14)
             .x_label_area_size(44)
@@ -142,7 +152,7 @@ pub fn draw(csv: &Path, domain: &str, title: &str, png: &Path) -> anyhow::Result
         chart
             .configure_mesh()
             .x_desc("time (s)")
-            .y_desc(label)
+            .y_desc(label.as_str())
             .label_style(("sans-serif", 15))
             .axis_desc_style(("sans-serif", 17))
             .y_label_formatter(&|v| format!("{v:.3e}"))

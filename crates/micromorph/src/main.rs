@@ -8,6 +8,7 @@
 //! * `run CONFIG [--out DIR] [--threads N] [--set key.path=value]…` — a scenario end to end.
 //! * `check CONFIG [--set …]` — validate and print Δt margins, grain count, memory estimate.
 //! * `resume CHECKPOINT [--threads N]` — continue a run from `RUN/checkpoints/*.ckpt`.
+//! * `figure RUN [--title T]` — redraw `RUN/figure.png` from `RUN/stress.csv`.
 
 use std::path::PathBuf;
 
@@ -77,6 +78,14 @@ enum Command {
         /// Override a key (repeatable).
         #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
         overrides: Vec<String>,
+    },
+    /// Redraw a run's figure.png from its stress.csv (e.g. after editing the CSV).
+    Figure {
+        /// The run folder.
+        run: PathBuf,
+        /// Figure title.
+        #[arg(long, default_value = "")]
+        title: String,
     },
     /// Continue a run from one of its checkpoints.
     Resume {
@@ -157,6 +166,12 @@ fn main() -> anyhow::Result<()> {
             let cfg = Config::read(&config, &overrides)?;
             print!("{}", run::check(&cfg)?);
             println!("{}: valid", config.display());
+            Ok(())
+        }
+        Command::Figure { run, title } => {
+            let png = run.join("figure.png");
+            micromorph::figure::draw(&run.join("stress.csv"), "domain", &title, &png)?;
+            eprintln!("-> {}", png.display());
             Ok(())
         }
         Command::Resume {

@@ -343,6 +343,10 @@ struct Stage {
     launched: usize,
     /// Ids of the launched grains (cavity), for the cavity log.
     cluster: Vec<u64>,
+    /// The cluster to launch after the first step, so the first sample is the bed at rest.
+    cavity: Option<Cavity>,
+    /// Verlet builds before the stage.
+    rebuilds0: u64,
 }
 
 fn domain_spec(config: &Config, min: DVec3, max: DVec3) -> anyhow::Result<DomainSpec> {
@@ -401,6 +405,8 @@ fn start_stage(
                     pile: Some(k),
                     launched: 0,
                     cluster: vec![],
+                    cavity: None,
+                    rebuilds0: sim.rebuilds(),
                 },
                 min,
                 max,
@@ -422,7 +428,15 @@ fn start_stage(
                 .filter(|(b, _)| (b.position - cavity.centre).length() < cavity.radius)
                 .map(|(_, id)| *id)
                 .collect();
-            let launched = cavity.launch(sim).map_err(|e| anyhow::anyhow!("{e}"))?;
+            cavity.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
+            if cluster.is_empty() {
+                bail!(
+                    "cavity.radius = {} m: no grain centre lies within it of the cluster centre {:?} (cavity.depth = {} m under the surface at {surface:.4} m)",
+                    c.radius,
+                    cavity.centre.to_array(),
+                    c.depth
+                );
+            }
             let (min, max) = cavity.averaging_box(size);
             (
                 Stage {
@@ -430,8 +444,10 @@ fn start_stage(
                     surface,
                     domain: domain_spec(config, min, max)?,
                     pile: None,
-                    launched,
+                    launched: cluster.len(),
                     cluster,
+                    cavity: Some(cavity),
+                    rebuilds0: sim.rebuilds(),
                 },
                 min,
                 max,
@@ -804,6 +820,13 @@ impl Driver<'_> {
                 return Err(self.unstable(e));
             }
             self.observe(total)?;
+            if self.drive_step() == 1
+                && let Some(c) = self.stage.cavity.take()
+            {
+                self.stage.launched = c
+                    .launch(&mut self.sim)
+                    .map_err(|e| anyhow::anyhow!("{e}"))?;
+            }
             let k = self.drive_step();
             progress.update(k, self.sim.time, "");
         }
@@ -876,7 +899,7 @@ fn finish(mut d: Driver, status: Status, steps: u64, wall: f64) -> anyhow::Resul
             "particle_steps_per_s": rate,
             "particle_steps_per_s_per_core": rate / threads as f64,
             "threads": threads,
-            "rebuilds": d.sim.rebuilds(),
+            "rebuilds": d.sim.rebuilds() - d.stage.rebuilds0,
         }),
     );
     let stats: Value = serde_json::from_str(&d.sim.stats.to_json())?;
@@ -986,6 +1009,8 @@ pub fn resume(checkpoint: &Path, opts: &RunOptions) -> anyhow::Result<RunSummary
             pile: side["pile"].as_u64().map(|k| k as usize),
             launched: side["launched"].as_u64().unwrap_or(0) as usize,
             cluster: serde_json::from_value(side["cluster"].clone()).unwrap_or_default(),
+            cavity: None,
+            rebuilds0: sim.rebuilds(),
         };
         let state = sampler_state_from_json(&side["sampler"]).with_context(|| ctx("sampler"))?;
         let sampler = Sampler::restore(vec![domain], state).map_err(|e| anyhow::anyhow!("{e}"))?;
