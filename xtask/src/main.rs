@@ -7,8 +7,9 @@
 //! * `cargo xtask bench [--scene spheres|ellipsoids] [--n N] [--threads T] [--steps S]` —
 //!   whole-engine throughput in release mode (`benches/src/bin/throughput.rs`), one
 //!   `bench scene=… n=… threads=… particle_steps_per_s=…` line per scene.
-//! * `cargo xtask accuracy` — the contact kernel's tolerance and iteration-cap sweep against the
-//!   double-double reference (`benches/src/bin/accuracy.rs`), as a markdown table.
+//! * `cargo xtask accuracy [--dt]` — the contact kernel's tolerance and iteration-cap sweep
+//!   against the double-double reference (`benches/src/bin/accuracy.rs`), or the time-step sweep
+//!   on the cavity quick preset (`benches/src/bin/dt_sweep.rs`), as markdown tables.
 //! * `cargo xtask run-scenario pile|cavity [--preset quick|paper] [--out DIR] [-- ARGS…]` —
 //!   builds the driver in release mode and runs `configs/<scenario>[-quick].toml` into
 //!   `runs/<scenario>-<preset>/` (deposited beds cached in `target/beds/`).
@@ -37,8 +38,13 @@ enum Task {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
     },
-    /// Speed against error of the contact kernel (tolerance and iteration-cap sweep).
-    Accuracy,
+    /// Speed against error: the contact kernel's tolerance and iteration-cap sweep, or with
+    /// `--dt` the time-step sweep on the cavity quick preset.
+    Accuracy {
+        /// Run the time-step sweep instead (a few minutes).
+        #[arg(long)]
+        dt: bool,
+    },
     /// Run the pile or cavity scenario end to end (release build).
     RunScenario {
         /// `pile` or `cavity`.
@@ -67,7 +73,10 @@ enum Task {
 fn main() -> anyhow::Result<()> {
     match Cli::parse().task {
         Task::Ci => ci(),
-        Task::Accuracy => cargo(&["run", "--release", "-p", "benches", "--bin", "accuracy"]),
+        Task::Accuracy { dt } => {
+            let bin = if dt { "dt_sweep" } else { "accuracy" };
+            cargo(&["run", "--release", "-p", "benches", "--bin", bin])
+        }
         Task::Bench { args } => {
             let mut all = vec![
                 "run",

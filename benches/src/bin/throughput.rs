@@ -1,8 +1,10 @@
 //! Whole-engine throughput: particle-steps per second per core on dense beds.
 //!
 //! `cargo run --release -p benches --bin throughput -- [--scene spheres|ellipsoids] [--n N]
-//! [--threads T] [--steps S] [--settled]` (or `cargo xtask bench`). `--settled` times a deposited
-//! bed instead of the lattice (built once, cached under `target/beds/`). Each scene is a dense, axis-aligned
+//! [--threads T] [--steps S] [--settled] [--records]` (or `cargo xtask bench`). `--settled` times
+//! a deposited bed instead of the lattice (built once, cached under `target/beds/`). Contact
+//! records are written on one step in 100, as by a run that samples every 100 steps;
+//! `--records` writes them on every step. Each scene is a dense, axis-aligned
 //! lattice of touching grains in an open box under gravity — every grain has its face neighbours
 //! in contact, so the cost per particle-step is the contact kernel plus the per-particle work, as
 //! in a settled bed. It ends with one line per scene:
@@ -140,6 +142,7 @@ fn main() {
         .map(|s| s.parse().expect("--steps S"))
         .unwrap_or(200);
     let settled_beds = args.iter().any(|a| a == "--settled");
+    let all_records = args.iter().any(|a| a == "--records");
     for name in &scenes {
         for &n in &sizes {
             for &t in &threads {
@@ -158,7 +161,11 @@ fn main() {
                     }
                     let solves0 = sim.stats.solves;
                     let start = Instant::now();
-                    for _ in 0..steps {
+                    for k in 0..steps {
+                        // As a run sampling every 100 steps: records on those steps only.
+                        sim.set_record_contacts(
+                            all_records || (k + 1) % 100 == 0 || k + 1 == steps,
+                        );
                         sim.step().unwrap();
                     }
                     let secs = start.elapsed().as_secs_f64();

@@ -106,7 +106,6 @@ struct PairResult {
     elastic: f64,
     dissipated: f64,
     depth_ratio: f64,
-    record: Option<ContactRecord>,
     status: Option<(ContactStatus, u32)>,
 }
 
@@ -141,6 +140,7 @@ struct Scratch {
     positions: Vec<DVec3>,
     motions: Vec<BodyMotion>,
     results: Vec<PairResult>,
+    pair_records: Vec<Option<ContactRecord>>,
     sums: Vec<GrainSums>,
     ext_records: Vec<Option<ContactRecord>>,
     integrated: Vec<(f64, f64, f64, f64)>,
@@ -174,6 +174,7 @@ pub struct Simulation {
     adjacency_start: Vec<u32>,
     adjacency: Vec<u32>,
     records: Vec<ContactRecord>,
+    record_contacts: bool,
     body_forces: Vec<DVec3>,
     unbalanced: f64,
     scratch: Scratch,
@@ -272,6 +273,7 @@ impl Simulation {
             adjacency_start: vec![0; n + 1],
             adjacency: Vec::new(),
             records: Vec::new(),
+            record_contacts: true,
             body_forces: Vec::new(),
             unbalanced: 0.0,
             scratch: Scratch::default(),
@@ -375,9 +377,18 @@ impl Simulation {
         Ok(self.bodies.len() - 1)
     }
 
-    /// Contacts active in the last step.
+    /// Contacts active in the last step, when it was recorded (see
+    /// [`Simulation::set_record_contacts`]); empty after a step that was not.
     pub fn contacts(&self) -> &[ContactRecord] {
         &self.records
+    }
+
+    /// Whether the next steps write their contact records (on by default). A driver that reads
+    /// [`Simulation::contacts`] only every N steps turns this off in between: records are the
+    /// larger part of the per-pair output, and memory traffic is what a step costs at large N.
+    /// Forces, energies, statistics and the watchdog do not depend on it.
+    pub fn set_record_contacts(&mut self, on: bool) {
+        self.record_contacts = on;
     }
 
     /// Forces on the kinematic bodies in the last step (N).
@@ -645,68 +656,74 @@ impl Simulation {
             .map(|k| self.pair_parameters(k / nm, k % nm, cfg.friction))
             .collect();
         let pairs = self.verlet.pairs();
+        let record = self.record_contacts;
+        let narrow = pairs
+            .par_iter()
+            .zip(self.pair_hist.par_iter_mut())
+            .map(|(&(i, j), h)| {
+                let (i, j) = (i as usize, j as usize);
+                let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
+                let geom = ellipsoid_ellipsoid(&shapes[i], &shapes[j], warm, &cfg.solver);
+                let status = Some((geom.status, geom.iterations));
+                if !geom.overlaps() {
+                    reset(h);
+                    let r = PairResult {
+                        status,
+                        ..Default::default()
+                    };
+                    return (r, None);
+                }
+                let params = &grain_params[grains.material[i] * nm + grains.material[j]];
+                let rel = RelativeMotion::new(
+                    geom.point,
+                    geom.normal,
+                    h,
+                    &motions[i],
+                    &motions[j],
+                    elapsed,
+                );
+                let m = effective_mass(grains.body[i].mass, grains.body[j].mass);
+                let r = evaluate(
+                    cfg.law,
+                    params,
+                    &geom,
+                    &rel,
+                    m,
+                    h,
+                    elapsed.max(f64::MIN_POSITIVE),
+                );
+                let (t1, t2) = torques(geom.point, motions[i].centre, motions[j].centre, r.force);
+                let ell = shapes[i].min_semi_axis().min(shapes[j].min_semi_axis());
+                let result = PairResult {
+                    force2: r.force,
+                    torque1: t1,
+                    torque2: t2,
+                    elastic: r.elastic_energy,
+                    dissipated: r.dissipated,
+                    depth_ratio: geom.depth / ell,
+                    status,
+                };
+                let rec = record.then_some(ContactRecord {
+                    grain: i as u32,
+                    partner: Partner::Grain(j as u32),
+                    point: geom.point,
+                    point_grain: geom.point1,
+                    point_partner: geom.point2,
+                    normal: geom.normal,
+                    force: -r.force,
+                    depth: geom.depth,
+                });
+                (result, rec)
+            });
+        // Records are written only on recorded steps: they are the larger part of the
+        // per-pair output, and the memory traffic is what the step costs at large N.
         scratch.results.clear();
-        scratch
-            .results
-            .par_extend(
-                pairs
-                    .par_iter()
-                    .zip(self.pair_hist.par_iter_mut())
-                    .map(|(&(i, j), h)| {
-                        let (i, j) = (i as usize, j as usize);
-                        let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
-                        let geom = ellipsoid_ellipsoid(&shapes[i], &shapes[j], warm, &cfg.solver);
-                        let status = Some((geom.status, geom.iterations));
-                        if !geom.overlaps() {
-                            reset(h);
-                            return PairResult {
-                                status,
-                                ..Default::default()
-                            };
-                        }
-                        let params = &grain_params[grains.material[i] * nm + grains.material[j]];
-                        let rel = RelativeMotion::new(
-                            geom.point,
-                            geom.normal,
-                            h,
-                            &motions[i],
-                            &motions[j],
-                            elapsed,
-                        );
-                        let m = effective_mass(grains.body[i].mass, grains.body[j].mass);
-                        let r = evaluate(
-                            cfg.law,
-                            params,
-                            &geom,
-                            &rel,
-                            m,
-                            h,
-                            elapsed.max(f64::MIN_POSITIVE),
-                        );
-                        let (t1, t2) =
-                            torques(geom.point, motions[i].centre, motions[j].centre, r.force);
-                        let ell = shapes[i].min_semi_axis().min(shapes[j].min_semi_axis());
-                        PairResult {
-                            force2: r.force,
-                            torque1: t1,
-                            torque2: t2,
-                            elastic: r.elastic_energy,
-                            dissipated: r.dissipated,
-                            depth_ratio: geom.depth / ell,
-                            record: Some(ContactRecord {
-                                grain: i as u32,
-                                partner: Partner::Grain(j as u32),
-                                point: geom.point,
-                                point_grain: geom.point1,
-                                point_partner: geom.point2,
-                                normal: geom.normal,
-                                force: -r.force,
-                                depth: geom.depth,
-                            }),
-                            status,
-                        }
-                    }),
-            );
+        scratch.pair_records.clear();
+        if record {
+            narrow.unzip_into_vecs(&mut scratch.results, &mut scratch.pair_records);
+        } else {
+            scratch.results.par_extend(narrow.map(|(r, _)| r));
+        }
         let results = &scratch.results;
 
         // 4. Per grain: walls and kinematic bodies, then the gather of pair forces in CSR order.
@@ -725,7 +742,8 @@ impl Simulation {
         let start = &self.adjacency_start;
         let adjacency = &self.adjacency;
         let skin = cfg.skin;
-        // Every slot is written below (Some or None), so the buffer is only resized, not cleared.
+        // On recorded steps every slot is written below (Some or None), so the buffer is only
+        // resized, not cleared; other steps leave it untouched.
         scratch.ext_records.resize(n * chunk, None);
         scratch.sums.clear();
         scratch.sums.par_extend(
@@ -747,7 +765,9 @@ impl Simulation {
                                  s: &mut GrainSums| {
                         if !geom.overlaps() {
                             reset(h);
-                            clear(slot);
+                            if record {
+                                clear(slot);
+                            }
                             return None;
                         }
                         let rel =
@@ -768,7 +788,7 @@ impl Simulation {
                         s.dissipated += r.dissipated;
                         s.contact_force_sum += f.length();
                         s.depth_ratio = s.depth_ratio.max(geom.depth / shape.min_semi_axis());
-                        *slot = Some(ContactRecord {
+                        *slot = record.then_some(ContactRecord {
                             grain: g as u32,
                             partner,
                             point: geom.point,
@@ -785,7 +805,9 @@ impl Simulation {
                         let height = (shape.center() - wall.plane.point()).dot(wall.plane.normal());
                         if height > shape.bounding_radius() {
                             reset(&mut hist[w]);
-                            clear(&mut recs[w]);
+                            if record {
+                                clear(&mut recs[w]);
+                            }
                             continue;
                         }
                         let geom = ellipsoid_plane(shape, &wall.plane);
@@ -807,7 +829,9 @@ impl Simulation {
                             shape.bounding_radius() + body_shapes[b].bounding_radius() + skin;
                         if shape.center().distance_squared(body.position) > reach * reach {
                             reset(h);
-                            clear(&mut recs[walls.len() + b]);
+                            if record {
+                                clear(&mut recs[walls.len() + b]);
+                            }
                             continue;
                         }
                         let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
@@ -915,7 +939,7 @@ impl Simulation {
         let mut dissipated = pair_total.dissipated;
         self.records.clear();
         self.records
-            .par_extend(results.par_iter().filter_map(|r| r.record));
+            .par_extend(scratch.pair_records.par_iter().filter_map(|r| *r));
         let mut power = 0.0;
         let mut body_forces = vec![DVec3::ZERO; bodies.len()];
         let (mut net, mut contact) = (0.0, 0.0);
@@ -935,7 +959,9 @@ impl Simulation {
             net += (s.force + weight).length();
             contact += s.contact_force_sum;
         }
-        self.records.extend(scratch.ext_records.iter().flatten());
+        if record {
+            self.records.extend(scratch.ext_records.iter().flatten());
+        }
         self.body_forces = body_forces;
         self.unbalanced = if contact > 0.0 { net / contact } else { 0.0 };
 

@@ -89,6 +89,25 @@ fn resumed_run_ends_bitwise_identical() {
 }
 
 #[test]
+fn contact_records_change_nothing_but_the_records() {
+    let mut a = bed(300, 0.04, config(4e-6, 5e7, 0.3, 0.0), 8);
+    let mut b = a.clone();
+    b.set_record_contacts(false);
+    run(&mut a, 4000);
+    run(&mut b, 4000);
+    assert!(
+        a.checkpoint_bytes() == b.checkpoint_bytes(),
+        "recording changed the state"
+    );
+    assert!(b.contacts().is_empty() && !a.contacts().is_empty());
+    // Switched back on, the next step records the same contacts as the recording run.
+    b.set_record_contacts(true);
+    run(&mut a, 1);
+    run(&mut b, 1);
+    assert_eq!(a.contacts(), b.contacts());
+}
+
+#[test]
 fn corrupt_or_foreign_checkpoints_are_refused() {
     let mut a = bed(50, 0.03, config(2e-6, 5e7, 0.3, 0.0), 5);
     run(&mut a, 10);

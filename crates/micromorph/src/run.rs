@@ -6,8 +6,7 @@
 //! `energy.csv`, `pile.csv` or `cavity.csv`, `particles.pvd` and `contacts.pvd` with
 //! `snapshots/`, `checkpoints/`, `run.json`, `figure.png`.
 
-use std::fs::File;
-use std::io::{BufWriter, IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -16,16 +15,24 @@ use anyhow::{Context, bail};
 use glam::{DVec2, DVec3};
 use micromorph_cavity::Cavity;
 use micromorph_dem::{
-    DemError, ENERGY_CSV_HEADER, FORMAT_VERSION, Simulation, check_time_step, energy_csv_row,
-    fnv1a, lattice_bed, settle_observed, surface_height,
-    vtk::{Pvd, contacts_vtu, particles_vtu},
+    DemError, FORMAT_VERSION, Simulation, check_time_step, energy_csv_row, lattice_bed,
+    surface_height,
 };
-use micromorph_homogenize::{DomainSpec, Sample, Sampler, SamplerState, csv_header, csv_row};
+use micromorph_homogenize::{DomainSpec, Sampler};
 use micromorph_pile::Pile;
-use micromorph_scenario::{Bed, Snapshot};
+use micromorph_scenario::Snapshot;
 use serde_json::{Value, json};
 
 use crate::config::{Config, Scenario};
+
+mod bed;
+mod outputs;
+mod progress;
+mod state;
+
+use outputs::Outputs;
+use progress::Progress;
+use state::{read_v3, sampler_state_from_json, sampler_state_json, v3};
 
 /// How to run.
 #[derive(Clone, Debug, Default)]
@@ -76,257 +83,6 @@ fn install_interrupt_handler() {
         // Without a handler Ctrl-C still stops the run, just without a checkpoint.
         let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
     });
-}
-
-fn default_cache() -> PathBuf {
-    if let Some(p) = std::env::var_os("MICROMORPH_BED_CACHE") {
-        return PathBuf::from(p);
-    }
-    let base = std::env::var_os("XDG_CACHE_HOME")
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))
-        .unwrap_or_else(|| PathBuf::from(".cache"));
-    base.join("micromorph").join("beds")
-}
-
-/// Key of a deposited bed: everything that shapes it.
-fn bed_key(c: &Config) -> u64 {
-    let text = format!(
-        "{:?}|{:?}|{:?}|{}|{:?}|{:?}|{:?}|{}|{:?}|{}",
-        c.material,
-        c.gradation,
-        c.container,
-        c.bed.count,
-        c.bed.jitter,
-        c.bed.start_speed,
-        c.deposit,
-        c.seed,
-        (
-            c.engine.skin_ratio,
-            c.engine.max_overlap_ratio,
-            c.engine.reorder_every
-        ),
-        FORMAT_VERSION
-    );
-    fnv1a(text.as_bytes())
-}
-
-/// A progress display: a bar with ETA on a terminal, a plain line every `every` steps elsewhere.
-struct Progress {
-    label: &'static str,
-    total: u64,
-    start: Instant,
-    tty: bool,
-    every: u64,
-    last: Instant,
-    quiet: bool,
-}
-
-impl Progress {
-    fn new(label: &'static str, total: u64, every: u64, quiet: bool) -> Self {
-        Progress {
-            label,
-            total,
-            start: Instant::now(),
-            tty: std::io::stderr().is_terminal(),
-            every,
-            last: Instant::now(),
-            quiet,
-        }
-    }
-
-    fn update(&mut self, done: u64, time: f64, extra: &str) {
-        if self.quiet {
-            return;
-        }
-        let elapsed = self.start.elapsed().as_secs_f64();
-        let eta = if done > 0 {
-            elapsed * (self.total.saturating_sub(done)) as f64 / done as f64
-        } else {
-            0.0
-        };
-        let pct = 100.0 * done as f64 / self.total.max(1) as f64;
-        if self.tty {
-            if self.last.elapsed().as_secs_f64() < 0.25 && done < self.total {
-                return;
-            }
-            self.last = Instant::now();
-            let filled = (pct / 5.0) as usize;
-            eprint!(
-                "\r{} [{}{}] {pct:5.1}% step {done}/{} t = {time:.4} s ETA {}{extra}   ",
-                self.label,
-                "#".repeat(filled.min(20)),
-                "-".repeat(20 - filled.min(20)),
-                self.total,
-                duration(eta)
-            );
-            if done >= self.total {
-                eprintln!();
-            }
-        } else if done.is_multiple_of(self.every) || done == self.total {
-            eprintln!(
-                "{}: step {done}/{} ({pct:.1}%), t = {time:.5} s, elapsed {}, ETA {}{extra}",
-                self.label,
-                self.total,
-                duration(elapsed),
-                duration(eta)
-            );
-        }
-    }
-
-    fn finish(&self) {
-        if self.tty && !self.quiet {
-            eprintln!();
-        }
-    }
-}
-
-fn duration(s: f64) -> String {
-    let s = s.max(0.0).round() as u64;
-    if s >= 3600 {
-        format!("{}h{:02}m", s / 3600, (s % 3600) / 60)
-    } else if s >= 60 {
-        format!("{}m{:02}s", s / 60, s % 60)
-    } else {
-        format!("{s}s")
-    }
-}
-
-/// The deposited bed: from the cache when one matches, else deposited now (and cached).
-fn deposited_bed(
-    config: &Config,
-    opts: &RunOptions,
-    out: &Path,
-    info: &mut serde_json::Map<String, Value>,
-) -> anyhow::Result<Simulation> {
-    let engine = config.deposit_engine();
-    let cache_dir = opts.bed_cache.clone().unwrap_or_else(default_cache);
-    let cached = cache_dir.join(format!("bed-{:016x}.ckpt", bed_key(config)));
-    if config.bed.cache && cached.exists() {
-        match Simulation::read_checkpoint(engine.clone(), &cached) {
-            Ok(sim) => {
-                if !opts.quiet {
-                    eprintln!("deposited bed: reusing {}", cached.display());
-                }
-                info.insert("bed_cache".into(), json!(cached.display().to_string()));
-                info.insert("bed_cache_hit".into(), json!(true));
-                return Ok(sim);
-            }
-            Err(e) => eprintln!(
-                "warning: ignoring the cached bed {} ({e}); depositing anew",
-                cached.display()
-            ),
-        }
-    }
-    let (lo, hi) = config.container();
-    let bed = Bed {
-        count: config.bed.count,
-        container_min: lo,
-        container_max: hi,
-        gradation: config.gradation(),
-        jitter: config.bed.jitter,
-        start_speed: config.bed.start_speed,
-    };
-    let mut sim = bed
-        .build(engine.clone(), config.seed)
-        .map_err(|e| anyhow::anyhow!("bed: {e}"))?;
-    let top = sim
-        .grains
-        .body
-        .iter()
-        .map(|b| b.position.z)
-        .fold(0.0, f64::max);
-    let impact = (config.bed.start_speed.powi(2) + 2.0 * 9.81 * top).sqrt();
-    let check = check_time_step(
-        &engine,
-        &sim.grains,
-        impact,
-        config.engine.allow_unstable_dt,
-    )
-    .map_err(|e| anyhow::anyhow!("deposit.dt: {e}"))?;
-    for w in &check.warnings {
-        eprintln!("warning: deposit: {w}");
-    }
-    info.insert("deposit_dt_warnings".into(), json!(check.warnings));
-    let max_steps = (config.deposit.max_time / config.deposit.dt).round() as u64;
-    // Free fall of the top grain to the floor: after it, every grain has landed.
-    let v0 = config.bed.start_speed;
-    let fall_time = ((v0 * v0 + 2.0 * 9.81 * top).sqrt() - v0) / 9.81;
-    let fall_steps = (1.2 * fall_time / config.deposit.dt).ceil() as u64;
-    let mut progress = Progress::new("deposit", max_steps, config.output.log_every, opts.quiet);
-    let start = Instant::now();
-    let mut done = 0;
-    let mut landed_at = None;
-    let result = settle_observed(
-        &mut sim,
-        max_steps,
-        config.deposit.max_kinetic,
-        config.deposit.unbalanced,
-        |s| {
-            done += 1;
-            // Spin damping once the top grain has had time to land (implicit, like the
-            // background damping: L ← L/(1 + αΔt)).
-            if done >= fall_steps && config.deposit.spin_damping > 0.0 {
-                landed_at.get_or_insert(done);
-                let f = 1.0 / (1.0 + config.deposit.spin_damping * config.deposit.dt);
-                for b in &mut s.grains.body {
-                    b.angular_momentum_world *= f;
-                    b.angular_velocity *= f;
-                }
-            }
-            let n = s.grains.len().max(1) as f64;
-            let extra = format!(
-                ", mean kinetic {:.1e} J, unbalanced {:.3}",
-                (s.energy.kinetic + s.energy.rotational) / n,
-                s.unbalanced_force_ratio()
-            );
-            progress.update(done, s.time, &extra);
-            !INTERRUPTED.load(Ordering::SeqCst)
-        },
-    );
-    if INTERRUPTED.load(Ordering::SeqCst) {
-        bail!("interrupted during deposition: no bed was cached and there is nothing to resume");
-    }
-    progress.finish();
-    let report = match result {
-        Ok(r) => r,
-        Err(e) => {
-            let path = out.join("checkpoints").join("deposit-unstable.ckpt");
-            std::fs::create_dir_all(out.join("checkpoints"))?;
-            sim.write_checkpoint(&path)?;
-            bail!(
-                "deposition stopped: {e}; the last finite state is in {}",
-                path.display()
-            );
-        }
-    };
-    let wall = start.elapsed().as_secs_f64();
-    info.insert(
-        "deposit".into(),
-        json!({
-            "steps": report.steps,
-            "spin_damping_from_step": landed_at,
-            "settled": report.settled,
-            "max_kinetic_J": report.max_kinetic,
-            "unbalanced_force_ratio": report.unbalanced,
-            "wall_s": wall,
-            "particle_steps_per_s": (report.steps as f64 * sim.grains.len() as f64) / wall.max(1e-9),
-        }),
-    );
-    info.insert("bed_cache_hit".into(), json!(false));
-    if !report.settled {
-        eprintln!(
-            "warning: the bed did not come to rest within deposit.max_time = {} s (largest grain kinetic energy {:e} J, unbalanced-force ratio {:.3}); continuing with it",
-            config.deposit.max_time, report.max_kinetic, report.unbalanced
-        );
-    }
-    if config.bed.cache {
-        std::fs::create_dir_all(&cache_dir)
-            .with_context(|| format!("cannot create the bed cache {}", cache_dir.display()))?;
-        sim.write_checkpoint(&cached)?;
-        info.insert("bed_cache".into(), json!(cached.display().to_string()));
-    }
-    Ok(sim)
 }
 
 /// Where the scenario stage stands: what a checkpoint needs besides the engine state.
@@ -483,122 +239,6 @@ fn start_stage(
     Ok(stage)
 }
 
-/// Open output files of the scenario stage.
-struct Outputs {
-    dir: PathBuf,
-    stress: BufWriter<File>,
-    energy: BufWriter<File>,
-    log: BufWriter<File>,
-    particles: Pvd,
-    contacts: Pvd,
-}
-
-fn scenario_log_name(s: Scenario) -> &'static str {
-    match s {
-        Scenario::Pile => "pile.csv",
-        Scenario::Cavity => "cavity.csv",
-    }
-}
-
-fn scenario_log_header(s: Scenario) -> &'static str {
-    match s {
-        Scenario::Pile => "time,tip_height,tip_depth,force_x,force_y,force_z,contacts_on_pile",
-        Scenario::Cavity => "time,mass_centre_z,cluster_mass_centre_z,contacts,kinetic",
-    }
-}
-
-/// Keeps the header and the rows with time ≤ `until` (s) of a CSV file (a resumed run drops
-/// what the interrupted run wrote after its checkpoint).
-fn truncate_csv(path: &Path, until: f64) -> anyhow::Result<()> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut out = String::new();
-    for (i, line) in text.lines().enumerate() {
-        let t: f64 = line
-            .split(',')
-            .next()
-            .and_then(|x| x.parse().ok())
-            .unwrap_or(f64::NEG_INFINITY);
-        if i == 0 || t <= until {
-            out.push_str(line);
-            out.push('\n');
-        }
-    }
-    std::fs::write(path, out)?;
-    Ok(())
-}
-
-impl Outputs {
-    fn create(dir: &Path, scenario: Scenario, domain: &DomainSpec) -> anyhow::Result<Self> {
-        let open = |name: &str, header: &str| -> anyhow::Result<BufWriter<File>> {
-            let path = dir.join(name);
-            let mut f = BufWriter::new(
-                File::create(&path).with_context(|| format!("cannot create {}", path.display()))?,
-            );
-            writeln!(f, "{header}")?;
-            Ok(f)
-        };
-        Ok(Outputs {
-            dir: dir.to_path_buf(),
-            stress: open("stress.csv", &csv_header(std::slice::from_ref(domain)))?,
-            energy: open("energy.csv", ENERGY_CSV_HEADER)?,
-            log: open(scenario_log_name(scenario), scenario_log_header(scenario))?,
-            particles: Pvd::new(&dir.join("particles.pvd")),
-            contacts: Pvd::new(&dir.join("contacts.pvd")),
-        })
-    }
-
-    fn reopen(
-        dir: &Path,
-        scenario: Scenario,
-        until_stress: f64,
-        until_energy: f64,
-        particles: Vec<(f64, String)>,
-        contacts: Vec<(f64, String)>,
-    ) -> anyhow::Result<Self> {
-        let append = |name: &str, until: f64| -> anyhow::Result<BufWriter<File>> {
-            let path = dir.join(name);
-            truncate_csv(&path, until)?;
-            Ok(BufWriter::new(
-                File::options()
-                    .append(true)
-                    .open(&path)
-                    .with_context(|| format!("cannot open {}", path.display()))?,
-            ))
-        };
-        Ok(Outputs {
-            dir: dir.to_path_buf(),
-            stress: append("stress.csv", until_stress)?,
-            energy: append("energy.csv", until_energy)?,
-            log: append(scenario_log_name(scenario), until_energy)?,
-            particles: Pvd::with_entries(&dir.join("particles.pvd"), particles),
-            contacts: Pvd::with_entries(&dir.join("contacts.pvd"), contacts),
-        })
-    }
-
-    fn samples(&mut self, samples: &[Sample]) -> anyhow::Result<()> {
-        for s in samples {
-            writeln!(self.stress, "{}", csv_row(s))?;
-        }
-        Ok(())
-    }
-
-    fn snapshot(&mut self, sim: &Simulation, index: usize) -> anyhow::Result<()> {
-        self.particles
-            .add(sim.time, "particles", index, &particles_vtu(sim))?;
-        self.contacts
-            .add(sim.time, "contacts", index, &contacts_vtu(sim))?;
-        Ok(())
-    }
-
-    fn flush(&mut self) -> anyhow::Result<()> {
-        self.stress.flush()?;
-        self.energy.flush()?;
-        self.log.flush()?;
-        Ok(())
-    }
-}
-
 fn scenario_row(sim: &Simulation, stage: &Stage) -> String {
     match stage.pile {
         Some(k) => {
@@ -643,68 +283,6 @@ fn scenario_row(sim: &Simulation, stage: &Stage) -> String {
             )
         }
     }
-}
-
-fn v3(v: DVec3) -> Value {
-    json!(v.to_array())
-}
-
-fn sampler_state_json(s: &SamplerState) -> Value {
-    json!({
-        "count": s.count,
-        "previous": s.previous.as_ref().map(|(t, xi)| json!({
-            "time": t,
-            "xi": xi.iter().map(|d| d.iter().map(|x| v3(*x)).collect::<Vec<_>>()).collect::<Vec<_>>(),
-        })),
-        "tracks": s.tracks.iter().map(|t| t.as_ref().map(|(ids, lo, hi)| json!({
-            "ids": ids, "pad_lo": v3(*lo), "pad_hi": v3(*hi)
-        }))).collect::<Vec<_>>(),
-    })
-}
-
-fn read_v3(v: &Value) -> anyhow::Result<DVec3> {
-    let a: [f64; 3] = serde_json::from_value(v.clone()).context("expected [x, y, z]")?;
-    Ok(DVec3::from_array(a))
-}
-
-fn sampler_state_from_json(v: &Value) -> anyhow::Result<SamplerState> {
-    let previous = match &v["previous"] {
-        Value::Null => None,
-        p => {
-            let t = p["time"].as_f64().context("previous.time")?;
-            let xi = p["xi"]
-                .as_array()
-                .context("previous.xi")?
-                .iter()
-                .map(|d| {
-                    d.as_array()
-                        .context("previous.xi[]")?
-                        .iter()
-                        .map(read_v3)
-                        .collect::<anyhow::Result<Vec<_>>>()
-                })
-                .collect::<anyhow::Result<Vec<_>>>()?;
-            Some((t, xi))
-        }
-    };
-    let tracks = v["tracks"]
-        .as_array()
-        .context("tracks")?
-        .iter()
-        .map(|t| match t {
-            Value::Null => Ok(None),
-            t => Ok(Some((
-                serde_json::from_value(t["ids"].clone()).context("tracks.ids")?,
-                read_v3(&t["pad_lo"])?,
-                read_v3(&t["pad_hi"])?,
-            ))),
-        })
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    Ok(SamplerState {
-        tracks,
-        previous,
-        count: v["count"].as_u64().context("count")? as usize,
-    })
 }
 
 /// The running scenario stage.
@@ -775,12 +353,7 @@ impl Driver<'_> {
             writeln!(self.out.energy, "{}", energy_csv_row(&self.sim))?;
             writeln!(self.out.log, "{}", scenario_row(&self.sim, &self.stage))?;
         }
-        let snap_due = if o.snapshot_every > 0 {
-            (k - 1).is_multiple_of(o.snapshot_every)
-        } else {
-            k == 1
-        };
-        if snap_due || k == total {
+        if self.snapshot_due(k, total) {
             self.snapshot_index += 1;
             self.out.snapshot(&self.sim, self.snapshot_index)?;
         }
@@ -792,6 +365,22 @@ impl Driver<'_> {
             self.write_checkpoint(&format!("step_{k:09}"))?;
         }
         Ok(())
+    }
+
+    /// Drive step `k` writes a VTU snapshot.
+    fn snapshot_due(&self, k: u64, total: u64) -> bool {
+        let every = self.config.output.snapshot_every;
+        k == total
+            || if every > 0 {
+                (k - 1).is_multiple_of(every)
+            } else {
+                k == 1
+            }
+    }
+
+    /// Drive step `k` is observed (a sample or a snapshot), so the engine records its contacts.
+    fn observed(&self, k: u64, total: u64) -> bool {
+        (k - 1).is_multiple_of(self.config.output.sample_every) || self.snapshot_due(k, total)
     }
 
     /// Steps to the end of the stage, or to Ctrl-C, or to an instability.
@@ -815,6 +404,8 @@ impl Driver<'_> {
                 let steps = self.drive_step() - first;
                 return Ok((Status::Interrupted, steps, start.elapsed().as_secs_f64()));
             }
+            let next = self.drive_step() + 1;
+            self.sim.set_record_contacts(self.observed(next, total));
             if let Err(e) = self.sim.step() {
                 progress.finish();
                 return Err(self.unstable(e));
@@ -948,7 +539,7 @@ pub fn run(config: &Config, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         info.insert("checkpoint_format".into(), json!(FORMAT_VERSION));
         info.insert("seed".into(), json!(config.seed));
         info.insert("status".into(), json!("running"));
-        let mut sim = deposited_bed(config, opts, &out, &mut info)?;
+        let mut sim = bed::deposited_bed(config, opts, &out, &mut info)?;
         info.insert("grains".into(), json!(sim.grains.len()));
         let stage = start_stage(config, &mut sim, &mut info)?;
         info.insert("surface_m".into(), json!(stage.surface));
