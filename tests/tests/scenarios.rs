@@ -41,25 +41,8 @@ fn options(name: &str) -> RunOptions {
     }
 }
 
-/// A CSV as named columns (empty cells are NaN).
 fn read_csv(path: &Path) -> HashMap<String, Vec<f64>> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    let mut cols: HashMap<String, Vec<f64>> = header.iter().map(|h| (h.clone(), vec![])).collect();
-    for line in lines {
-        for (h, cell) in header.iter().zip(line.split(',')) {
-            cols.get_mut(h)
-                .unwrap()
-                .push(cell.parse().unwrap_or(f64::NAN));
-        }
-    }
-    cols
+    micromorph::figure::read_columns(path).unwrap()
 }
 
 fn mean_of(v: impl Iterator<Item = f64>) -> f64 {

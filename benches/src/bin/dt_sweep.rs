@@ -16,23 +16,7 @@ use micromorph::config::Config;
 use micromorph::run::{RunOptions, run};
 
 fn read_csv(path: &Path) -> HashMap<String, Vec<f64>> {
-    let text = std::fs::read_to_string(path).expect("csv");
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    let mut cols: HashMap<String, Vec<f64>> = header.iter().map(|h| (h.clone(), vec![])).collect();
-    for line in lines {
-        for (h, cell) in header.iter().zip(line.split(',')) {
-            cols.get_mut(h)
-                .unwrap()
-                .push(cell.parse().unwrap_or(f64::NAN));
-        }
-    }
-    cols
+    micromorph::figure::read_columns(path).unwrap()
 }
 
 struct Score {

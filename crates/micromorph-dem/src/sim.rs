@@ -326,12 +326,7 @@ impl Simulation {
         }
         if config.skin != self.config.skin {
             let positions: Vec<DVec3> = self.grains.body.iter().map(|b| b.position).collect();
-            let radii: Vec<f64> = self
-                .grains
-                .semi_axes
-                .iter()
-                .map(|a| a.max_element())
-                .collect();
+            let radii = self.bounding_radii();
             let old_pairs = self.verlet.pairs().to_vec();
             let old_hist = std::mem::take(&mut self.pair_hist);
             self.verlet = VerletList::new(config.skin);
@@ -514,14 +509,18 @@ impl Simulation {
         self.build_adjacency();
     }
 
-    /// Rebuilds the candidate pairs and carries every history across by a sorted merge.
-    fn rebuild(&mut self, positions: &[DVec3]) {
-        let radii: Vec<f64> = self
-            .grains
+    /// Bounding-sphere radius of every grain: its largest semi-axis (m).
+    fn bounding_radii(&self) -> Vec<f64> {
+        self.grains
             .semi_axes
             .iter()
             .map(|a| a.max_element())
-            .collect();
+            .collect()
+    }
+
+    /// Rebuilds the candidate pairs and carries every history across by a sorted merge.
+    fn rebuild(&mut self, positions: &[DVec3]) {
+        let radii = self.bounding_radii();
         let old_pairs = self.verlet.pairs().to_vec();
         let old_hist = std::mem::take(&mut self.pair_hist);
         self.rebuild_from(&old_pairs, &old_hist, positions, &radii);

@@ -268,7 +268,8 @@ impl Default for OutputConfig {
     }
 }
 
-mod defaults {
+/// Default values of optional keys (also used by `micromorph homogenize`'s domain files).
+pub(crate) mod defaults {
     pub fn jitter() -> f64 {
         0.5
     }

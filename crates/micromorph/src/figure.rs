@@ -4,6 +4,7 @@
 //! plotted), (vi) σ^Ω. Tension positive, so compression plots negative. Drawn with plotters
 //! and a bundled font (DejaVu Sans), so no system fonts are needed.
 
+use std::collections::HashMap;
 use std::path::Path;
 
 use anyhow::{Context, bail};
@@ -51,49 +52,55 @@ pub struct Series {
     pub oct: Vec<Vec<(f64, f64)>>,
 }
 
-/// Reads the six curves of `domain` from a stress.csv.
-pub fn read_series(csv: &Path, domain: &str) -> anyhow::Result<Series> {
+/// A CSV written by a run (stress.csv, energy.csv, pile.csv, …) as named columns; empty or
+/// unreadable cells are NaN.
+pub fn read_columns(csv: &Path) -> anyhow::Result<HashMap<String, Vec<f64>>> {
     let text =
         std::fs::read_to_string(csv).with_context(|| format!("cannot read {}", csv.display()))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines
         .next()
-        .context("empty stress.csv")?
+        .with_context(|| format!("{}: empty file", csv.display()))?
         .split(',')
         .collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
+    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); header.len()];
+    for line in lines {
+        let mut cells = line.split(',');
+        for col in &mut cols {
+            col.push(
+                cells
+                    .next()
+                    .and_then(|c| c.parse().ok())
+                    .unwrap_or(f64::NAN),
+            );
+        }
+    }
+    Ok(header.into_iter().map(String::from).zip(cols).collect())
+}
+
+/// Reads the six curves of `domain` from a stress.csv.
+pub fn read_series(csv: &Path, domain: &str) -> anyhow::Result<Series> {
+    let cols = read_columns(csv)?;
+    let col = |name: String| {
+        cols.get(&name)
             .with_context(|| format!("{}: no column {name}", csv.display()))
     };
-    let cols: Vec<(usize, usize, f64)> = CURVES
-        .iter()
-        .map(|(_, m, sign)| {
-            Ok((
-                col(&format!("{domain}.{m}.mean"))?,
-                col(&format!("{domain}.{m}.oct"))?,
-                *sign,
-            ))
-        })
-        .collect::<anyhow::Result<_>>()?;
+    let time = col("time".into())?;
     let mut s = Series {
-        mean: vec![Vec::new(); CURVES.len()],
-        oct: vec![Vec::new(); CURVES.len()],
+        mean: Vec::new(),
+        oct: Vec::new(),
     };
-    for line in lines {
-        let cells: Vec<&str> = line.split(',').collect();
-        let Some(t) = cells.first().and_then(|c| c.parse::<f64>().ok()) else {
-            continue;
+    for (_, m, sign) in CURVES {
+        let points = |v: &[f64], sign: f64| {
+            time.iter()
+                .zip(v)
+                .filter(|(t, y)| t.is_finite() && y.is_finite())
+                .map(|(t, y)| (*t, sign * y))
+                .collect()
         };
-        for (k, (m, o, sign)) in cols.iter().enumerate() {
-            if let Some(v) = cells.get(*m).and_then(|c| c.parse::<f64>().ok()) {
-                s.mean[k].push((t, sign * v));
-            }
-            if let Some(v) = cells.get(*o).and_then(|c| c.parse::<f64>().ok()) {
-                s.oct[k].push((t, v));
-            }
-        }
+        s.mean
+            .push(points(col(format!("{domain}.{m}.mean"))?, sign));
+        s.oct.push(points(col(format!("{domain}.{m}.oct"))?, 1.0));
     }
     Ok(s)
 }

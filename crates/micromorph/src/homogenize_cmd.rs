@@ -84,19 +84,19 @@ pub struct DomainTable {
     /// RVE counts `[nx, ny, nz]`.
     pub rves: [usize; 3],
     /// `boundary` (paper) | `all` | `neighbours`.
-    #[serde(default = "defaults::faces")]
+    #[serde(default = "crate::config::defaults::faces")]
     pub faces: String,
     /// `particle-mean` (paper, pile) | `box-centre` (cavity) | `mass-centroid`.
-    #[serde(default = "defaults::xi")]
+    #[serde(default = "crate::config::defaults::xi")]
     pub xi: String,
     /// `geometric` (paper) | `mass-centroid`.
-    #[serde(default = "defaults::centre")]
+    #[serde(default = "crate::config::defaults::centre")]
     pub centre: String,
     /// `central-difference` (paper) | `particle-acceleration`.
-    #[serde(default = "defaults::a_xi")]
+    #[serde(default = "crate::config::defaults::a_xi")]
     pub a_xi: String,
     /// `both-points-inside` (paper) | `contact-point`.
-    #[serde(default = "defaults::contacts")]
+    #[serde(default = "crate::config::defaults::contacts")]
     pub contacts: String,
     /// Follow the grains that started inside (default false).
     #[serde(default)]
@@ -104,24 +104,6 @@ pub struct DomainTable {
     /// Include wall and kinematic-body contacts (default false, as the paper).
     #[serde(default)]
     pub boundary_contacts: bool,
-}
-
-mod defaults {
-    pub fn faces() -> String {
-        "boundary".into()
-    }
-    pub fn xi() -> String {
-        "particle-mean".into()
-    }
-    pub fn centre() -> String {
-        "geometric".into()
-    }
-    pub fn a_xi() -> String {
-        "central-difference".into()
-    }
-    pub fn contacts() -> String {
-        "both-points-inside".into()
-    }
 }
 
 #[derive(Deserialize)]
