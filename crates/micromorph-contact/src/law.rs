@@ -28,7 +28,8 @@ pub struct ContactHistory {
     /// It transports `tangential` and warm-starts the geometry solve.
     pub normal: DVec3,
     /// The contact point of the last evaluation (m); with the current one it gives the
-    /// mid-step lever arms of the tangential increment.
+    /// mid-step lever arms of the tangential increment. Read only in contact (`normal` ≠ 0):
+    /// out of contact a DEM engine may keep a separating direction of the pair here.
     pub point: DVec3,
     /// Tangential stiffness `kₜ` of the last evaluation (N/m), for the energy account.
     pub stiffness: f64,

@@ -5,7 +5,9 @@ use micromorph_broadphase::VerletList;
 use micromorph_contact::{
     BodyMotion, ContactHistory, PairParameters, RelativeMotion, effective_mass, evaluate, torques,
 };
-use micromorph_geometry::{ContactStatus, Ellipsoid, ellipsoid_ellipsoid, ellipsoid_plane};
+use micromorph_geometry::{
+    ContactStatus, Ellipsoid, ellipsoid_ellipsoid, ellipsoid_plane, separated_along,
+};
 use micromorph_integrator::RigidBody;
 use rayon::prelude::*;
 
@@ -661,11 +663,27 @@ impl Simulation {
             .zip(self.pair_hist.par_iter_mut())
             .map(|(&(i, j), h)| {
                 let (i, j) = (i as usize, j as usize);
+                // Not in contact: `h.point` holds the direction that separated the pair last
+                // time (the law reads it only in contact); while it still separates, the pair
+                // is rejected exactly without a solve.
+                if h.normal == DVec3::ZERO
+                    && h.point != DVec3::ZERO
+                    && separated_along(&shapes[i], &shapes[j], h.point)
+                {
+                    let r = PairResult {
+                        status: Some((ContactStatus::Separated, 0)),
+                        ..Default::default()
+                    };
+                    return (r, None);
+                }
                 let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
                 let geom = ellipsoid_ellipsoid(&shapes[i], &shapes[j], warm, &cfg.solver);
                 let status = Some((geom.status, geom.iterations));
                 if !geom.overlaps() {
                     reset(h);
+                    if geom.status == ContactStatus::Separated && geom.depth < 0.0 {
+                        h.point = geom.normal;
+                    }
                     let r = PairResult {
                         status,
                         ..Default::default()

@@ -223,6 +223,15 @@ fn delta_at(m1: &DMat3, m2: &DMat3, d: DVec3, n: DVec3) -> f64 {
     n.dot(*m1 * n).sqrt() + n.dot(*m2 * n).sqrt() - n.dot(d)
 }
 
+/// Exact separation test along one direction: `true` when `δ(n) < 0`, i.e. the plane with
+/// normal `n` (any length, from body 1 to body 2) separates the two ellipsoids. Two square roots
+/// and two matrix–vector products; a DEM engine keeps the separating direction of a pair that
+/// is not in contact and rejects it with this test until it fails. `false` proves nothing.
+pub fn separated_along(e1: &Ellipsoid, e2: &Ellipsoid, n: DVec3) -> bool {
+    let d = e2.center() - e1.center();
+    delta_at(&e1.shape_matrix(), &e2.shape_matrix(), d, n) < 0.0
+}
+
 /// Contact geometry of two ellipsoids.
 ///
 /// `warm_start` is the previous step's normal (from 1 to 2) for a persistent contact; `None`

@@ -40,7 +40,9 @@ mod plane;
 mod sphere;
 
 pub use aabb::Aabb;
-pub use contact::{ContactGeometry, ContactStatus, SolverOptions, ellipsoid_ellipsoid};
+pub use contact::{
+    ContactGeometry, ContactStatus, SolverOptions, ellipsoid_ellipsoid, separated_along,
+};
 pub use ellipsoid::{Ellipsoid, ShapeError};
 pub use plane::{Plane, ellipsoid_plane};
 pub use sphere::sphere_sphere;

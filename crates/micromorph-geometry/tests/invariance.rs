@@ -2,7 +2,9 @@
 //! and monotonicity of the depth under separation.
 
 use glam::{DQuat, DVec3};
-use micromorph_geometry::{ContactGeometry, Ellipsoid, SolverOptions, ellipsoid_ellipsoid};
+use micromorph_geometry::{
+    ContactGeometry, Ellipsoid, SolverOptions, ellipsoid_ellipsoid, separated_along,
+};
 use micromorph_testkit::{Rng, samples};
 use proptest::prelude::*;
 
@@ -83,5 +85,22 @@ proptest! {
         // min δ moves by exactly −eps to first order and never by less (δ(n*) − eps bounds it).
         prop_assert!(b.depth < a.depth);
         prop_assert!(b.depth <= a.depth - eps + 1e-12 * l, "{} {} {}", a.depth, b.depth, eps);
+    }
+}
+
+proptest! {
+    /// The separation test agrees with the exact solve: the normal of a separated pair proves
+    /// the separation, and no direction at all "separates" an overlapping pair.
+    #[test]
+    fn separated_along_agrees_with_the_exact_gap(seed in 0u64..10_000, rel in 1e-6f64..0.3, dir in 0u64..1000) {
+        let (e1, e2) = pair(seed, -rel);
+        let g = solve(&e1, &e2);
+        prop_assert!(g.depth < 0.0);
+        prop_assert!(separated_along(&e1, &e2, g.normal));
+        let (o1, o2) = pair(seed, rel);
+        let mut rng = Rng::new(dir);
+        let n = DVec3::new(rng.normal(), rng.normal(), rng.normal());
+        prop_assert!(!separated_along(&o1, &o2, n));
+        prop_assert!(!separated_along(&o1, &o2, solve(&o1, &o2).normal));
     }
 }
