@@ -442,7 +442,7 @@ impl Driver<'_> {
         let _ = write_run_json(&self.out.dir, &self.info);
         match written {
             Ok(()) => anyhow::anyhow!(
-                "run stopped: {e}\nthe last finite state is in {} (open it with `micromorph resume` after fixing the config, or inspect the snapshots in {})",
+                "run stopped: {e}\nthe last finite state is in {} (readable with micromorph_dem::Simulation::read_checkpoint under the drive settings); outputs up to here are in {}; a smaller drive.dt or a softer material.young usually cures it",
                 path.display(),
                 self.out.dir.display()
             ),
