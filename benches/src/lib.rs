@@ -4,3 +4,5 @@
 //! `src/bin/throughput.rs` measures whole-engine particle-steps per second (`cargo xtask bench`).
 
 pub use micromorph_testkit as testkit;
+
+pub mod sextic;

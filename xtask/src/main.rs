@@ -7,6 +7,8 @@
 //! * `cargo xtask bench [--scene spheres|ellipsoids] [--n N] [--threads T] [--steps S]` —
 //!   whole-engine throughput in release mode (`benches/src/bin/throughput.rs`), one
 //!   `bench scene=… n=… threads=… particle_steps_per_s=…` line per scene.
+//! * `cargo xtask bench --peer [--n 5000|20000] [--steps S] [--repeats R]` — micromorph and
+//!   LIGGGHTS on the same settled sphere bed, one core each, interleaved (`peer.rs`).
 //! * `cargo xtask accuracy [--dt]` — the contact kernel's tolerance and iteration-cap sweep
 //!   against the double-double reference (`benches/src/bin/accuracy.rs`), or the time-step sweep
 //!   on the cavity quick preset (`benches/src/bin/dt_sweep.rs`), as markdown tables.
@@ -20,6 +22,7 @@ use anyhow::{Context, bail};
 use clap::{Parser, Subcommand};
 
 mod fuzz_geometry;
+mod peer;
 
 #[derive(Parser)]
 #[command(about = "micromorph project tasks")]
@@ -34,7 +37,9 @@ enum Task {
     Ci,
     /// Whole-engine throughput (particle-steps per second) on dense beds, release build.
     Bench {
-        /// Arguments passed on: --scene spheres|ellipsoids, --n N, --threads T, --steps S.
+        /// Arguments passed on: --scene spheres|ellipsoids, --n N, --threads T, --steps S,
+        /// --settled, --records; or --peer [--n N] [--steps S] [--repeats R] for the side-by-side
+        /// run against LIGGGHTS.
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
     },
@@ -77,6 +82,23 @@ fn main() -> anyhow::Result<()> {
             let bin = if dt { "dt_sweep" } else { "accuracy" };
             cargo(&["run", "--release", "-p", "benches", "--bin", bin])
         }
+        Task::Bench { args } if args.iter().any(|a| a == "--peer") => {
+            let get = |key: &str, default: usize| -> anyhow::Result<usize> {
+                match args.iter().position(|a| a == key) {
+                    Some(i) => args
+                        .get(i + 1)
+                        .and_then(|v| v.parse().ok())
+                        .with_context(|| format!("{key} needs a positive integer")),
+                    None => Ok(default),
+                }
+            };
+            let opts = peer::PeerOptions {
+                n: get("--n", 20_000)?,
+                steps: get("--steps", 2000)?,
+                repeats: get("--repeats", 3)?,
+            };
+            peer::run(&workspace_root()?, &opts)
+        }
         Task::Bench { args } => {
             let mut all = vec![
                 "run",
@@ -117,6 +139,13 @@ fn cargo(args: &[&str]) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn workspace_root() -> anyhow::Result<std::path::PathBuf> {
+    Ok(std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .context("xtask lies in the workspace")?
+        .to_path_buf())
+}
+
 fn run_scenario(
     scenario: &str,
     preset: &str,
@@ -131,10 +160,7 @@ fn run_scenario(
         "paper" => format!("configs/{scenario}.toml"),
         _ => bail!("--preset {preset}: allowed are quick, paper"),
     };
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .context("xtask lies in the workspace")?
-        .to_path_buf();
+    let root = workspace_root()?;
     let out = out.unwrap_or_else(|| format!("runs/{scenario}-{preset}"));
     std::env::set_current_dir(&root)?;
     let mut all = vec![

@@ -7,7 +7,8 @@
 //! relative to the RMS of the reference curve).
 //!
 //! `cargo run --release -p benches --bin dt_sweep [-- --duration S]` (or
-//! `cargo xtask accuracy --dt`). Prints a markdown table for docs/accuracy.md.
+//! `cargo xtask accuracy --dt`). Prints a markdown table for docs/accuracy.md and draws
+//! docs/figures/accuracy-dt.png.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -60,7 +61,12 @@ fn main() -> anyhow::Result<()> {
                 quiet: true,
             },
         )?;
-        let wall = start.elapsed().as_secs_f64();
+        // The stage alone: a first run also deposits the bed (then cached).
+        let wall = summary.grains as f64 * summary.steps as f64 / summary.particle_steps_per_s;
+        eprintln!(
+            "  (run with set-up: {:.1} s)",
+            start.elapsed().as_secs_f64()
+        );
         let energy = read_csv(&out.join("energy.csv"));
         let total = &energy["total"];
         // Row 0 is the bed at rest; the cluster is launched after it.
@@ -83,9 +89,10 @@ fn main() -> anyhow::Result<()> {
     }
     let reference = &scores.last().expect("three runs").stress;
     println!(
-        "| Δt (s) | wall (s) | particle-steps/s | energy drift / launch energy | Δ s mean | Δ s oct | Δ σ^Ω mean | Δ σ^Ω oct |"
+        "| Δt (s) | stage wall time (s) | particle-steps/s | energy drift / launch energy | Δ s mean | Δ s oct | Δ σ^Ω mean | Δ σ^Ω oct |"
     );
     println!("|---|---|---|---|---|---|---|---|");
+    let (mut energy_pts, mut oct_pts) = (vec![], vec![]);
     for s in &scores {
         let change = |col: &str| {
             let (a, b) = (&s.stress[col], &reference[col]);
@@ -99,6 +106,8 @@ fn main() -> anyhow::Result<()> {
             }
             (d / r).sqrt()
         };
+        energy_pts.push((s.wall, s.energy_error));
+        oct_pts.push((s.wall, change("domain.s.oct")));
         println!(
             "| {:.3e} | {:.1} | {:.3e} | {:.2e} | {:.3} | {:.3} | {:.3} | {:.3} |",
             s.dt,
@@ -111,5 +120,23 @@ fn main() -> anyhow::Result<()> {
             change("domain.sigma_omega.oct"),
         );
     }
+    let png = root.join("docs/figures/accuracy-dt.png");
+    micromorph::figure::cost_error_plot(
+        &png,
+        "Time step on the cavity quick preset: Δt, Δt/2, Δt/4 (left to right)",
+        "wall time of the cavity stage (s)",
+        "relative error",
+        &[
+            micromorph::figure::CostError {
+                label: "energy drift / launch energy",
+                points: energy_pts,
+            },
+            micromorph::figure::CostError {
+                label: "s octahedral: RMS change against the Δt/4 run",
+                points: oct_pts,
+            },
+        ],
+    )?;
+    eprintln!("plot: {}", png.display());
     Ok(())
 }

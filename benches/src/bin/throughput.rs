@@ -8,13 +8,17 @@
 //! lattice of touching grains in an open box under gravity — every grain has its face neighbours
 //! in contact, so the cost per particle-step is the contact kernel plus the per-particle work, as
 //! in a settled bed. It ends with one line per scene:
-//! `bench scene=<name> n=<N> threads=<T> particle_steps_per_s=<x>`.
+//! `bench scene=<name> n=<N> threads=<T> particle_steps_per_s=<x> …`, followed by the contacts
+//! and candidate pairs per grain, the share of each phase of the step (`phase_<name>=`, from
+//! [`Simulation::phase_times`]) and the narrow phase's wall time per candidate pair (ns, the
+//! law included). `--peer-bed FILE` times the peer benchmark's settled sphere bed instead (see
+//! `cargo xtask bench --peer`).
 
 use std::time::Instant;
 
 use glam::{DQuat, DVec3};
 use micromorph_contact::{Law, Material};
-use micromorph_dem::{EngineConfig, Grains, Simulation, open_box};
+use micromorph_dem::{EngineConfig, Grains, PhaseTimes, Simulation, open_box};
 use micromorph_geometry::{Ellipsoid, SolverOptions};
 use micromorph_integrator::{BodyFlags, RigidBody};
 
@@ -119,6 +123,66 @@ fn settled(ellipsoids: bool, n: usize) -> Simulation {
     sim
 }
 
+/// The peer benchmark's settled bed (research/peer-bench.md), read from LIGGGHTS's text export
+/// (`beds/bed_N<N>.txt`: a dump with `id x y z radius` per line) and set up as that run is:
+/// quartz spheres (E = 29 GPa, ν = 0.25, ρ = 2650 kg/m³), Hertz–Mindlin, μ = 0.5 for grains and
+/// walls, restitution 0.9, gravity, the square open box of side L = ⌈1000·(N·V̄/0.6)^⅓⌉/1000 m,
+/// Δt = 5e-6 s, skin 0.5 mm. Like the LAMMPS and Yade anchors it starts from rest with no
+/// contact history.
+fn peer_bed(path: &str) -> Simulation {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("--peer-bed {path}: {e}"));
+    let mut grains = Grains::default();
+    for (k, line) in text.lines().enumerate() {
+        let f: Vec<f64> = line
+            .split_whitespace()
+            .map(|w| w.parse::<f64>())
+            .collect::<Result<_, _>>()
+            .unwrap_or_default();
+        // Header lines ("ITEM: …", the step, the count, the box bounds) are not 5 numbers.
+        if f.len() != 5 || line.starts_with("ITEM") {
+            continue;
+        }
+        let (x, r) = (DVec3::new(f[1], f[2], f[3]), f[4]);
+        let e = Ellipsoid::sphere(x, r)
+            .unwrap_or_else(|err| panic!("{path}, line {}: radius {r} m: {err}", k + 1));
+        grains.push(
+            f[0] as u64,
+            DVec3::splat(r),
+            0,
+            RigidBody::new(
+                x,
+                DQuat::IDENTITY,
+                e.mass(2650.0),
+                e.principal_inertia(2650.0),
+                BodyFlags::default(),
+            ),
+        );
+    }
+    let n = grains.len();
+    assert!(n > 0, "--peer-bed {path}: no `id x y z radius` lines");
+    // The peer's box rule (in.bench): mean grain volume 2.712e-8 m³, fill fraction 0.6.
+    let side = (1000.0 * (n as f64 * 2.712_241_657_599_188_7e-8 / 0.6).cbrt()).ceil() / 1000.0;
+    let walls = open_box(DVec3::ZERO, DVec3::new(side, side, 1.0), 0).unwrap();
+    let mut config = scene(false, 8).config;
+    config.damping_ratio = micromorph_contact::restitution::damping_ratio_for(0.9);
+    config.reorder_every = 0;
+    Simulation::new(config, grains, walls, vec![], 1).unwrap()
+}
+
+/// The share of each phase of the step over the timed steps (`before` and `after` bracket them),
+/// and the narrow phase's time per candidate pair (ns), as ` phase_<name>=<share>` fields.
+fn phase_fields(before: PhaseTimes, after: PhaseTimes, candidate_pairs: f64) -> String {
+    let (b, a) = (before.phases(), after.phases());
+    let total = after.total() - before.total();
+    let mut out = String::new();
+    for ((name, t0), (_, t1)) in b.iter().zip(a.iter()) {
+        out += &format!(" phase_{name}={:.3}", (t1 - t0) / total);
+    }
+    let narrow = after.narrow - before.narrow;
+    out += &format!(" narrow_ns_per_pair={:.1}", narrow * 1e9 / candidate_pairs);
+    out
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let get = |key: &str| {
@@ -142,6 +206,50 @@ fn main() {
         .map(|s| s.parse().expect("--steps S"))
         .unwrap_or(200);
     let settled_beds = args.iter().any(|a| a == "--settled");
+    if let Some(path) = get("--peer-bed") {
+        let t: usize = get("--threads").map_or(1, |s| s.parse().expect("--threads T"));
+        let steps: usize = get("--steps").map_or(2000, |s| s.parse().expect("--steps S"));
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = peer_bed(&path);
+            let n = sim.grains.len();
+            // The peer's 200 untimed warm-up steps.
+            for _ in 0..200 {
+                sim.step().unwrap();
+            }
+            let solves0 = sim.stats.solves;
+            let times0 = sim.phase_times();
+            let start = Instant::now();
+            for k in 0..steps {
+                sim.set_record_contacts((k + 1) % 100 == 0 || k + 1 == steps);
+                sim.step().unwrap();
+            }
+            let secs = start.elapsed().as_secs_f64();
+            let pairs = sim
+                .contacts()
+                .iter()
+                .filter(|c| matches!(c.partner, micromorph_dem::Partner::Grain(_)))
+                .count();
+            let max_speed = sim
+                .grains
+                .body
+                .iter()
+                .map(|b| b.velocity.length())
+                .fold(0.0f64, f64::max);
+            let all_solves = (sim.stats.solves - solves0) as f64;
+            let solves = all_solves / (steps * n) as f64;
+            println!(
+                "bench scene=peer-bed n={n} threads={t} particle_steps_per_s={:.4e} contacts_per_particle={:.2} candidate_pairs_per_particle={solves:.2} max_speed={max_speed:.3e}{}",
+                (n * steps) as f64 / secs,
+                2.0 * pairs as f64 / n as f64,
+                phase_fields(times0, sim.phase_times(), all_solves)
+            );
+        });
+        return;
+    }
     let all_records = args.iter().any(|a| a == "--records");
     for name in &scenes {
         for &n in &sizes {
@@ -150,7 +258,7 @@ fn main() {
                     .num_threads(t)
                     .build()
                     .unwrap();
-                let (rate, contacts, narrow) = pool.install(|| {
+                let (rate, contacts, narrow, phases) = pool.install(|| {
                     let mut sim = if settled_beds {
                         settled(*name == "ellipsoids", n)
                     } else {
@@ -160,6 +268,7 @@ fn main() {
                         sim.step().unwrap();
                     }
                     let solves0 = sim.stats.solves;
+                    let times0 = sim.phase_times();
                     let start = Instant::now();
                     for k in 0..steps {
                         // As a run sampling every 100 steps: records on those steps only.
@@ -174,11 +283,18 @@ fn main() {
                         sim.rebuilds()
                     );
                     let contacts = sim.contacts().len() as f64 / n as f64;
-                    let solves = (sim.stats.solves - solves0) as f64 / steps as f64;
-                    ((n * steps) as f64 / secs, contacts, solves / n as f64)
+                    let all_solves = (sim.stats.solves - solves0) as f64;
+                    let solves = all_solves / steps as f64;
+                    let phases = phase_fields(times0, sim.phase_times(), all_solves);
+                    (
+                        (n * steps) as f64 / secs,
+                        contacts,
+                        solves / n as f64,
+                        phases,
+                    )
                 });
                 println!(
-                    "bench scene={name} n={n} threads={t} particle_steps_per_s={rate:.4e} per_core={:.4e} contacts_per_particle={contacts:.2} candidate_pairs_per_particle={narrow:.2}",
+                    "bench scene={name} n={n} threads={t} particle_steps_per_s={rate:.4e} per_core={:.4e} contacts_per_particle={contacts:.2} candidate_pairs_per_particle={narrow:.2}{phases}",
                     rate / t as f64
                 );
             }

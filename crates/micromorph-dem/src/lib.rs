@@ -50,6 +50,7 @@ mod energy;
 mod guard;
 pub mod rng;
 mod sim;
+mod timing;
 pub mod vtk;
 
 pub use bed::{
@@ -61,3 +62,4 @@ pub use config::{DemError, EngineConfig, KinematicBody, Wall};
 pub use energy::{ENERGY_CSV_HEADER, EnergyLedger, SolverStats, energy_csv_row};
 pub use guard::{StepCheck, check_time_step};
 pub use sim::{ContactRecord, Grains, MAX_KINEMATIC, Partner, Simulation};
+pub use timing::PhaseTimes;

@@ -14,6 +14,7 @@ use rayon::prelude::*;
 use crate::config::{DemError, EngineConfig, KinematicBody, Wall};
 use crate::energy::{EnergyLedger, SolverStats};
 use crate::rng::Rng;
+use crate::timing::{Lap, PhaseTimes};
 
 /// Most kinematic bodies a scene may have (their forces are reduced in fixed-size arrays).
 pub const MAX_KINEMATIC: usize = 4;
@@ -179,6 +180,7 @@ pub struct Simulation {
     record_contacts: bool,
     body_forces: Vec<DVec3>,
     unbalanced: f64,
+    phase_times: PhaseTimes,
     scratch: Scratch,
 }
 
@@ -278,6 +280,7 @@ impl Simulation {
             record_contacts: true,
             body_forces: Vec::new(),
             unbalanced: 0.0,
+            phase_times: PhaseTimes::default(),
             scratch: Scratch::default(),
         };
         sim.body_forces = vec![DVec3::ZERO; sim.bodies.len()];
@@ -396,6 +399,11 @@ impl Simulation {
     /// Unbalanced-force ratio of the last step: mean |net force| over mean |contact force|.
     pub fn unbalanced_force_ratio(&self) -> f64 {
         self.unbalanced
+    }
+
+    /// Wall-clock seconds spent in each phase of the step so far (profiling only).
+    pub fn phase_times(&self) -> PhaseTimes {
+        self.phase_times
     }
 
     /// Number of Verlet-list builds so far.
@@ -593,6 +601,8 @@ impl Simulation {
         // start with unloaded springs).
         let elapsed = if first { 0.0 } else { dt };
         let n = self.grains.len();
+        let mut clock = Lap::start();
+        let mut times = self.phase_times;
 
         // 1. Kinematics of prescribed bodies.
         if !first {
@@ -632,11 +642,13 @@ impl Simulation {
         scratch
             .positions
             .extend(self.grains.body.iter().map(|b| b.position));
+        times.shapes += clock.lap();
         if self.verlet.needs_rebuild(&scratch.positions) {
             let positions = std::mem::take(&mut scratch.positions);
             self.rebuild(&positions);
             scratch.positions = positions;
         }
+        times.broadphase += clock.lap();
 
         // 3. Narrow phase over candidate pairs, each with its own history slot.
         let cfg = &self.config;
@@ -676,8 +688,23 @@ impl Simulation {
                     };
                     return (r, None);
                 }
+                // Two spheres apart: the closed form's depth, without building its geometry
+                // (about half of all candidate pairs in a sphere bed).
+                let (si, sj) = (&shapes[i], &shapes[j]);
+                if si.is_sphere() && sj.is_sphere() {
+                    let gap = (si.semi_axes().x + sj.semi_axes().x)
+                        - (sj.center() - si.center()).length();
+                    if gap.is_nan() || gap <= 0.0 {
+                        reset(h);
+                        let r = PairResult {
+                            status: Some((ContactStatus::ClosedForm, 0)),
+                            ..Default::default()
+                        };
+                        return (r, None);
+                    }
+                }
                 let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
-                let geom = ellipsoid_ellipsoid(&shapes[i], &shapes[j], warm, &cfg.solver);
+                let geom = ellipsoid_ellipsoid(si, sj, warm, &cfg.solver);
                 let status = Some((geom.status, geom.iterations));
                 if !geom.overlaps() {
                     reset(h);
@@ -742,6 +769,7 @@ impl Simulation {
             scratch.results.par_extend(narrow.map(|(r, _)| r));
         }
         let results = &scratch.results;
+        times.narrow += clock.lap();
 
         // 4. Per grain: walls and kinematic bodies, then the gather of pair forces in CSR order.
         let ext = self.walls.len() + self.bodies.len();
@@ -885,6 +913,7 @@ impl Simulation {
                 }),
         );
         let sums = &scratch.sums;
+        times.grains += clock.lap();
 
         // 5. One parallel pass over the pair results in fixed chunks: energy sums (each chunk
         // summed in order, chunks combined in order: the same bits for any thread count), solver
@@ -982,6 +1011,8 @@ impl Simulation {
         self.body_forces = body_forces;
         self.unbalanced = if contact > 0.0 { net / contact } else { 0.0 };
 
+        times.reduce += clock.lap();
+
         // 7. Integrate (first step: shift to the leapfrog half step).
         let gravity = cfg.gravity;
         let alpha = cfg.background_damping;
@@ -1029,6 +1060,8 @@ impl Simulation {
         self.energy.dissipated += self.energy.dissipated_pending;
         self.step += 1;
         self.time += dt;
+        times.integrate += clock.lap();
+        self.phase_times = times;
         Ok(())
     }
 

@@ -185,3 +185,96 @@ pub fn draw(csv: &Path, domain: &str, title: &str, png: &Path) -> anyhow::Result
         .with_context(|| format!("cannot write {}", png.display()))?;
     Ok(())
 }
+
+/// One labelled series of a cost-against-error plot: `(cost, error)` points.
+pub struct CostError<'a> {
+    /// Legend entry.
+    pub label: &'a str,
+    /// `(x, y)` points, both positive (log axes).
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A log–log scatter of cost against error (docs/accuracy.md's plots): each series as joined
+/// markers, non-positive values dropped with a note in the axis label.
+pub fn cost_error_plot(
+    png: &Path,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    series: &[CostError],
+) -> anyhow::Result<()> {
+    register_font();
+    let mut dropped = 0;
+    let kept: Vec<Vec<(f64, f64)>> = series
+        .iter()
+        .map(|s| {
+            let v: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .copied()
+                .filter(|&(x, y)| x > 0.0 && y > 0.0 && x.is_finite() && y.is_finite())
+                .collect();
+            dropped += s.points.len() - v.len();
+            v
+        })
+        .collect();
+    let all: Vec<(f64, f64)> = kept.iter().flatten().copied().collect();
+    if all.is_empty() {
+        bail!("{title}: nothing to plot");
+    }
+    let bounds = |f: fn(&(f64, f64)) -> f64| {
+        let lo = all.iter().map(f).fold(f64::INFINITY, f64::min);
+        let hi = all.iter().map(f).fold(0.0f64, f64::max);
+        // Half a decade of margin on each side (and a decade when all values are equal).
+        let (lo, hi) = (lo / 10f64.sqrt(), hi * 10f64.sqrt());
+        if hi / lo < 10.0 {
+            (lo / 3.0, hi * 3.0)
+        } else {
+            (lo, hi)
+        }
+    };
+    let ((x0, x1), (y0, y1)) = (bounds(|p| p.0), bounds(|p| p.1));
+    let root = BitMapBackend::new(png, (900, 620)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 22))?;
+    let y_label = if dropped > 0 {
+        format!("{y_desc} ({dropped} zero value(s) not shown)")
+    } else {
+        y_desc.to_string()
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .margin(16)
+        .x_label_area_size(46)
+        .y_label_area_size(80)
+        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_label.as_str())
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .x_label_formatter(&|v| format!("{v:.0e}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .draw()?;
+    for (k, (s, points)) in series.iter().zip(&kept).enumerate() {
+        let colour = COLOURS[k % COLOURS.len()];
+        chart.draw_series(LineSeries::new(
+            points.iter().copied(),
+            colour.stroke_width(2),
+        ))?;
+        chart
+            .draw_series(points.iter().map(|&p| Circle::new(p, 5, colour.filled())))?
+            .label(s.label)
+            .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .position(SeriesLabelPosition::LowerRight)
+        .draw()?;
+    root.present()
+        .with_context(|| format!("cannot write {}", png.display()))?;
+    Ok(())
+}

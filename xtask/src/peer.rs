@@ -1,0 +1,118 @@
+//! `cargo xtask bench --peer`: micromorph and the peer DEM (LIGGGHTS, research/peer-bench.md) on
+//! the very same settled sphere bed, one core each, interleaved, with the ratio of the medians.
+//!
+//! The LIGGGHTS scripts are `benches/peer/liggghts/` (copied from the project's shared bench
+//! folder). They run from a copy under `target/peer/`, where they write their beds, logs and
+//! results; the first run installs the Debian package `liggghts` if it is missing (root and the
+//! Debian registry needed) and prepares the bed (about 7 minutes at 20 000 grains). micromorph
+//! reads the bed that LIGGGHTS exports as text and starts from it at rest.
+
+use std::path::Path;
+use std::process::Command;
+
+use anyhow::{Context, bail};
+
+/// Options of the side-by-side run.
+pub struct PeerOptions {
+    /// Grain count of the bed: 5000 or 20000 (the peer's two beds).
+    pub n: usize,
+    /// Timed steps per run.
+    pub steps: usize,
+    /// Interleaved repeats of each code.
+    pub repeats: usize,
+}
+
+fn rate(stdout: &str, prefix: &str) -> anyhow::Result<f64> {
+    let line = stdout
+        .lines()
+        .rev()
+        .find(|l| l.starts_with(prefix))
+        .with_context(|| format!("no line starting with `{prefix}` in:\n{stdout}"))?;
+    let value = line
+        .split_whitespace()
+        .find_map(|w| w.strip_prefix("particle_steps_per_s="))
+        .with_context(|| format!("no particle_steps_per_s= in `{line}`"))?;
+    value
+        .parse()
+        .with_context(|| format!("particle_steps_per_s={value}"))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Runs both codes and prints one line per run and the summary
+/// `peer scene=spheres n=<N> threads=1 micromorph=<x> liggghts=<y> ratio=<x/y>`.
+pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
+    if ![5000, 20000].contains(&opts.n) {
+        bail!("--n {}: the peer beds are 5000 and 20000 grains", opts.n);
+    }
+    let scripts = root.join("benches/peer/liggghts");
+    let work = root.join("target/peer/liggghts");
+    std::fs::create_dir_all(&work)?;
+    for entry in std::fs::read_dir(&scripts)? {
+        let entry = entry?;
+        std::fs::copy(entry.path(), work.join(entry.file_name()))
+            .with_context(|| format!("copy {}", entry.path().display()))?;
+    }
+    crate::cargo(&["build", "--release", "-p", "benches", "--bin", "throughput"])?;
+    let bed = work.join(format!("beds/bed_N{}.txt", opts.n));
+    let liggghts = |prep_only: bool| -> anyhow::Result<String> {
+        let out = Command::new("bash")
+            .arg(work.join("run.sh"))
+            .env("NS", opts.n.to_string())
+            .env("RANKS", "1")
+            .env("REPEATS", "1")
+            .env("NSTEPS", opts.steps.to_string())
+            .env("PREP_ONLY", if prep_only { "1" } else { "0" })
+            .output()
+            .context("cannot start bash")?;
+        if !out.status.success() {
+            bail!(
+                "LIGGGHTS run failed ({}):\n{}",
+                out.status,
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+    };
+    if !bed.exists() {
+        eprintln!("xtask: preparing the peer bed with LIGGGHTS (installs it if missing) ...");
+        liggghts(true)?;
+    }
+    let ours = || -> anyhow::Result<f64> {
+        let out = Command::new(root.join("target/release/throughput"))
+            .arg("--peer-bed")
+            .arg(&bed)
+            .args(["--threads", "1", "--steps", &opts.steps.to_string()])
+            .output()
+            .context("cannot start target/release/throughput")?;
+        if !out.status.success() {
+            bail!(
+                "micromorph run failed:\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        print!("{stdout}");
+        rate(&stdout, "bench scene=peer-bed")
+    };
+    let (mut mine, mut theirs) = (vec![], vec![]);
+    for rep in 1..=opts.repeats {
+        mine.push(ours()?);
+        let t = rate(&liggghts(false)?, "liggghts N=")?;
+        println!(
+            "liggghts n={} ranks=1 rep={rep} particle_steps_per_s={t:.4e}",
+            opts.n
+        );
+        theirs.push(t);
+    }
+    let (m, t) = (median(mine), median(theirs));
+    println!(
+        "peer scene=spheres n={} threads=1 micromorph={m:.4e} liggghts={t:.4e} ratio={:.3}",
+        opts.n,
+        m / t
+    );
+    Ok(())
+}
