@@ -135,6 +135,17 @@ struct GrainSums {
     depth_ratio: f64,
 }
 
+/// What one chunk of grains adds up to (energies, the unbalanced-force sums, body forces).
+#[derive(Clone, Copy, Debug, Default)]
+struct GrainTotals {
+    elastic: f64,
+    dissipated: f64,
+    power: f64,
+    net: f64,
+    contact: f64,
+    body_force: [DVec3; MAX_KINEMATIC],
+}
+
 /// Buffers reused from step to step (never part of the state: checkpoints skip them). Fresh
 /// vectors every step cost page faults and copies that dominated large beds.
 #[derive(Clone, Debug, Default)]
@@ -611,22 +622,37 @@ impl Simulation {
             }
         }
         // 2. Shapes of this step.
-        for (k, b) in self.grains.body.iter().enumerate() {
+        // In parallel; the lowest failing index is reported, as a serial scan would.
+        if let Some(k) = self
+            .grains
+            .body
+            .par_iter()
+            .position_first(|b| Ellipsoid::check_pose(b.position, b.orientation).is_err())
+        {
+            let b = &self.grains.body[k];
             if let Err(e) = Ellipsoid::check_pose(b.position, b.orientation) {
                 return Err(self.unstable(format!("grain {}: {e}", self.grains.id[k])));
             }
         }
+        scratch.positions.clear();
+        scratch
+            .positions
+            .par_extend(self.grains.body.par_iter().map(|b| b.position));
         // Reorder for locality only just before a rebuild, so the pair list is rebuilt anyway.
-        if self.config.reorder_every > 0
+        let mut rebuild = self.verlet.needs_rebuild(&scratch.positions);
+        if rebuild
+            && self.config.reorder_every > 0
             && self
                 .verlet
                 .builds()
                 .is_multiple_of(self.config.reorder_every)
         {
-            let positions: Vec<DVec3> = self.grains.body.iter().map(|b| b.position).collect();
-            if self.verlet.needs_rebuild(&positions) {
-                self.reorder_by_cell();
-            }
+            self.reorder_by_cell();
+            scratch.positions.clear();
+            scratch
+                .positions
+                .par_extend(self.grains.body.par_iter().map(|b| b.position));
+            rebuild = self.verlet.needs_rebuild(&scratch.positions);
         }
         let placeholder = Ellipsoid::sphere(DVec3::ZERO, 1.0).expect("unit sphere");
         scratch.shapes.clear();
@@ -638,12 +664,8 @@ impl Simulation {
                 .map(|(b, a)| Ellipsoid::new(b.position, b.orientation, *a).unwrap_or(placeholder)),
         );
         let shapes = &scratch.shapes;
-        scratch.positions.clear();
-        scratch
-            .positions
-            .extend(self.grains.body.iter().map(|b| b.position));
         times.shapes += clock.lap();
-        if self.verlet.needs_rebuild(&scratch.positions) {
+        if rebuild {
             let positions = std::mem::take(&mut scratch.positions);
             self.rebuild(&positions);
             scratch.positions = positions;
@@ -957,20 +979,37 @@ impl Simulation {
                 ),
             );
         }
-        for (g, s) in sums.iter().enumerate() {
-            if s.depth_ratio > worst.0 {
-                worst = (
-                    s.depth_ratio,
-                    format!("grain {} against a wall or body", grains.id[g]),
-                );
-            }
-            if !(s.force.is_finite() && s.torque.is_finite()) {
-                return Err(self.unstable(format!(
-                    "grain {}: non-finite force {:?}",
-                    grains.id[g],
-                    s.force.to_array()
-                )));
-            }
+        // In parallel, with the answers of a serial scan: the lowest non-finite grain, and the
+        // deepest wall or body overlap (ties to the lower index).
+        if let Some(g) = sums
+            .par_iter()
+            .position_first(|s| !(s.force.is_finite() && s.torque.is_finite()))
+        {
+            return Err(self.unstable(format!(
+                "grain {}: non-finite force {:?}",
+                grains.id[g],
+                sums[g].force.to_array()
+            )));
+        }
+        let (ratio, g) = sums
+            .par_iter()
+            .enumerate()
+            .map(|(g, s)| (s.depth_ratio, g))
+            .reduce(
+                || (0.0, usize::MAX),
+                |a, b| {
+                    if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) {
+                        b
+                    } else {
+                        a
+                    }
+                },
+            );
+        if ratio > worst.0 {
+            worst = (
+                ratio,
+                format!("grain {} against a wall or body", grains.id[g]),
+            );
         }
         if worst.0 > cfg.max_overlap_ratio {
             return Err(self.unstable(format!(
@@ -986,24 +1025,43 @@ impl Simulation {
         self.records.clear();
         self.records
             .par_extend(scratch.pair_records.par_iter().filter_map(|r| *r));
+        // Per-grain totals in fixed chunks, each summed in order and the chunks combined in
+        // order: the same bits for any thread count.
+        let totals: Vec<GrainTotals> = sums
+            .par_chunks(CHUNK)
+            .zip(self.grains.body.par_chunks(CHUNK))
+            .map(|(chunk, bodies_of)| {
+                let mut t = GrainTotals::default();
+                for (s, b) in chunk.iter().zip(bodies_of) {
+                    t.elastic += s.elastic;
+                    t.dissipated += s.dissipated;
+                    t.power += s.power;
+                    for (f, g) in t.body_force.iter_mut().zip(&s.body_force) {
+                        *f += *g;
+                    }
+                    let weight = if b.flags.gravity {
+                        cfg.gravity * b.mass
+                    } else {
+                        DVec3::ZERO
+                    };
+                    t.net += (s.force + weight).length();
+                    t.contact += s.contact_force_sum;
+                }
+                t
+            })
+            .collect();
         let mut power = 0.0;
         let mut body_forces = vec![DVec3::ZERO; bodies.len()];
         let (mut net, mut contact) = (0.0, 0.0);
-        for (g, s) in sums.iter().enumerate() {
-            elastic += s.elastic;
-            dissipated += s.dissipated;
-            power += s.power;
-            for (b, f) in body_forces.iter_mut().enumerate() {
-                *f += s.body_force[b];
+        for t in &totals {
+            elastic += t.elastic;
+            dissipated += t.dissipated;
+            power += t.power;
+            for (f, g) in body_forces.iter_mut().zip(&t.body_force) {
+                *f += *g;
             }
-            let b = &self.grains.body[g];
-            let weight = if b.flags.gravity {
-                cfg.gravity * b.mass
-            } else {
-                DVec3::ZERO
-            };
-            net += (s.force + weight).length();
-            contact += s.contact_force_sum;
+            net += t.net;
+            contact += t.contact;
         }
         if record {
             self.records.extend(scratch.ext_records.iter().flatten());
@@ -1045,18 +1103,38 @@ impl Simulation {
                         (kinetic, rotational, loss, height)
                     }),
             );
-        let damping_loss = &scratch.integrated;
+        // Fixed chunks again (see the per-grain totals above).
+        let parts: Vec<[f64; 4]> = scratch
+            .integrated
+            .par_chunks(CHUNK)
+            .map(|chunk| {
+                let mut a = [0.0; 4];
+                for x in chunk {
+                    a[0] += x.0;
+                    a[1] += x.1;
+                    a[2] += x.2;
+                    a[3] += x.3;
+                }
+                a
+            })
+            .collect();
+        let mut sum = [0.0; 4];
+        for a in &parts {
+            for (s, x) in sum.iter_mut().zip(a) {
+                *s += x;
+            }
+        }
         let mut e = self.energy;
-        e.kinetic = damping_loss.iter().map(|x| x.0).sum();
-        e.rotational = damping_loss.iter().map(|x| x.1).sum();
-        e.gravitational = damping_loss.iter().map(|x| x.3).sum();
+        e.kinetic = sum[0];
+        e.rotational = sum[1];
+        e.gravitational = sum[3];
         e.elastic = elastic;
         // Losses of the step before this force evaluation belong to the interval just ended;
         // background damping acts over the coming step.
         e.dissipated += dissipated;
         e.work_by_bodies += power * elapsed;
         self.energy = e;
-        self.energy.dissipated_pending = damping_loss.iter().map(|x| x.2).sum();
+        self.energy.dissipated_pending = sum[2];
         self.energy.dissipated += self.energy.dissipated_pending;
         self.step += 1;
         self.time += dt;
