@@ -112,6 +112,15 @@ struct PairResult {
     status: Option<(ContactStatus, u32)>,
 }
 
+/// The forces of one pair as the gather reads them (the rest of [`PairResult`] is summed per
+/// chunk as soon as the pair is solved, so it never goes to memory).
+#[derive(Clone, Copy, Debug, Default)]
+struct PairForce {
+    force2: DVec3,
+    torque1: DVec3,
+    torque2: DVec3,
+}
+
 /// What one chunk of pair results adds up to.
 #[derive(Clone, Copy, Debug, Default)]
 struct PairSummary {
@@ -131,11 +140,12 @@ struct GrainSums {
     dissipated: f64,
     power: f64,
     contact_force_sum: f64,
-    body_force: [DVec3; MAX_KINEMATIC],
     depth_ratio: f64,
 }
 
-/// What one chunk of grains adds up to (energies, the unbalanced-force sums, body forces).
+/// What one chunk of grains adds up to (energies, the unbalanced-force sums, body forces) and
+/// what the watchdog needs from it: the first grain with a non-finite force or torque and the
+/// deepest wall or body overlap (ratio, grain; ties to the lower index).
 #[derive(Clone, Copy, Debug, Default)]
 struct GrainTotals {
     elastic: f64,
@@ -144,6 +154,8 @@ struct GrainTotals {
     net: f64,
     contact: f64,
     body_force: [DVec3; MAX_KINEMATIC],
+    non_finite: Option<usize>,
+    worst: (f64, usize),
 }
 
 /// Buffers reused from step to step (never part of the state: checkpoints skip them). Fresh
@@ -153,9 +165,12 @@ struct Scratch {
     shapes: Vec<Ellipsoid>,
     positions: Vec<DVec3>,
     motions: Vec<BodyMotion>,
-    results: Vec<PairResult>,
+    masses: Vec<f64>,
+    results: Vec<PairForce>,
     pair_records: Vec<Option<ContactRecord>>,
     sums: Vec<GrainSums>,
+    /// Force of each grain on each kinematic body (`bodies.len()` per grain, at least one slot).
+    body_force: Vec<DVec3>,
     ext_records: Vec<Option<ContactRecord>>,
     integrated: Vec<(f64, f64, f64, f64)>,
 }
@@ -686,110 +701,160 @@ impl Simulation {
                 angular_velocity: b.angular_velocity_now(dt),
             }));
         let motions = &scratch.motions;
+        // Masses packed apart: the pair loop would otherwise touch a whole rigid body's cache
+        // line for one number.
+        scratch.masses.clear();
+        scratch
+            .masses
+            .par_extend(grains.body.par_iter().map(|b| b.mass));
+        let masses = &scratch.masses;
         let nm = cfg.materials.len();
         let grain_params: Vec<PairParameters> = (0..nm * nm)
             .map(|k| self.pair_parameters(k / nm, k % nm, cfg.friction))
             .collect();
         let pairs = self.verlet.pairs();
         let record = self.record_contacts;
-        let narrow = pairs
-            .par_iter()
-            .zip(self.pair_hist.par_iter_mut())
-            .map(|(&(i, j), h)| {
-                let (i, j) = (i as usize, j as usize);
-                // Not in contact: `h.point` holds the direction that separated the pair last
-                // time (the law reads it only in contact); while it still separates, the pair
-                // is rejected exactly without a solve.
-                if h.normal == DVec3::ZERO
-                    && h.point != DVec3::ZERO
-                    && separated_along(&shapes[i], &shapes[j], h.point)
-                {
-                    let r = PairResult {
-                        status: Some((ContactStatus::Separated, 0)),
-                        ..Default::default()
-                    };
-                    return (r, None);
-                }
-                // Two spheres apart: the closed form's depth, without building its geometry
-                // (about half of all candidate pairs in a sphere bed).
-                let (si, sj) = (&shapes[i], &shapes[j]);
-                if si.is_sphere() && sj.is_sphere() {
-                    let gap = (si.semi_axes().x + sj.semi_axes().x)
-                        - (sj.center() - si.center()).length();
-                    if gap.is_nan() || gap <= 0.0 {
-                        reset(h);
-                        let r = PairResult {
-                            status: Some((ContactStatus::ClosedForm, 0)),
-                            ..Default::default()
-                        };
-                        return (r, None);
-                    }
-                }
-                let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
-                let geom = ellipsoid_ellipsoid(si, sj, warm, &cfg.solver);
-                let status = Some((geom.status, geom.iterations));
-                if !geom.overlaps() {
-                    reset(h);
-                    if geom.status == ContactStatus::Separated && geom.depth < 0.0 {
-                        h.point = geom.normal;
-                    }
-                    let r = PairResult {
-                        status,
-                        ..Default::default()
-                    };
-                    return (r, None);
-                }
-                let params = &grain_params[grains.material[i] * nm + grains.material[j]];
-                let rel = RelativeMotion::new(
-                    geom.point,
-                    geom.normal,
-                    h,
-                    &motions[i],
-                    &motions[j],
-                    elapsed,
-                );
-                let m = effective_mass(grains.body[i].mass, grains.body[j].mass);
-                let r = evaluate(
-                    cfg.law,
-                    params,
-                    &geom,
-                    &rel,
-                    m,
-                    h,
-                    elapsed.max(f64::MIN_POSITIVE),
-                );
-                let (t1, t2) = torques(geom.point, motions[i].centre, motions[j].centre, r.force);
-                let ell = shapes[i].min_semi_axis().min(shapes[j].min_semi_axis());
-                let result = PairResult {
-                    force2: r.force,
-                    torque1: t1,
-                    torque2: t2,
-                    elastic: r.elastic_energy,
-                    dissipated: r.dissipated,
-                    depth_ratio: geom.depth / ell,
-                    status,
+        let solve = |&(i, j): &(u32, u32), h: &mut ContactHistory| {
+            let (i, j) = (i as usize, j as usize);
+            // Not in contact: `h.point` holds the direction that separated the pair last
+            // time (the law reads it only in contact); while it still separates, the pair
+            // is rejected exactly without a solve.
+            if h.normal == DVec3::ZERO
+                && h.point != DVec3::ZERO
+                && separated_along(&shapes[i], &shapes[j], h.point)
+            {
+                let r = PairResult {
+                    status: Some((ContactStatus::Separated, 0)),
+                    ..Default::default()
                 };
-                let rec = record.then_some(ContactRecord {
-                    grain: i as u32,
-                    partner: Partner::Grain(j as u32),
-                    point: geom.point,
-                    point_grain: geom.point1,
-                    point_partner: geom.point2,
-                    normal: geom.normal,
-                    force: -r.force,
-                    depth: geom.depth,
-                });
-                (result, rec)
+                return (r, None);
+            }
+            // Two spheres apart: the closed form's depth, without building its geometry
+            // (about half of all candidate pairs in a sphere bed).
+            let (si, sj) = (&shapes[i], &shapes[j]);
+            if si.is_sphere() && sj.is_sphere() {
+                let gap =
+                    (si.semi_axes().x + sj.semi_axes().x) - (sj.center() - si.center()).length();
+                if gap.is_nan() || gap <= 0.0 {
+                    reset(h);
+                    let r = PairResult {
+                        status: Some((ContactStatus::ClosedForm, 0)),
+                        ..Default::default()
+                    };
+                    return (r, None);
+                }
+            }
+            let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
+            let geom = ellipsoid_ellipsoid(si, sj, warm, &cfg.solver);
+            let status = Some((geom.status, geom.iterations));
+            if !geom.overlaps() {
+                reset(h);
+                if geom.status == ContactStatus::Separated && geom.depth < 0.0 {
+                    h.point = geom.normal;
+                }
+                let r = PairResult {
+                    status,
+                    ..Default::default()
+                };
+                return (r, None);
+            }
+            let params = &grain_params[grains.material[i] * nm + grains.material[j]];
+            let rel = RelativeMotion::new(
+                geom.point,
+                geom.normal,
+                h,
+                &motions[i],
+                &motions[j],
+                elapsed,
+            );
+            let m = effective_mass(masses[i], masses[j]);
+            let r = evaluate(
+                cfg.law,
+                params,
+                &geom,
+                &rel,
+                m,
+                h,
+                elapsed.max(f64::MIN_POSITIVE),
+            );
+            let (t1, t2) = torques(geom.point, motions[i].centre, motions[j].centre, r.force);
+            let ell = shapes[i].min_semi_axis().min(shapes[j].min_semi_axis());
+            let result = PairResult {
+                force2: r.force,
+                torque1: t1,
+                torque2: t2,
+                elastic: r.elastic_energy,
+                dissipated: r.dissipated,
+                depth_ratio: geom.depth / ell,
+                status,
+            };
+            let rec = record.then_some(ContactRecord {
+                grain: i as u32,
+                partner: Partner::Grain(j as u32),
+                point: geom.point,
+                point_grain: geom.point1,
+                point_partner: geom.point2,
+                normal: geom.normal,
+                force: -r.force,
+                depth: geom.depth,
             });
-        // Records are written only on recorded steps: they are the larger part of the
-        // per-pair output, and the memory traffic is what the step costs at large N.
-        scratch.results.clear();
-        scratch.pair_records.clear();
-        if record {
-            narrow.unzip_into_vecs(&mut scratch.results, &mut scratch.pair_records);
+            (result, rec)
+        };
+        // Pairs in fixed chunks: each chunk solves its pairs, stores their forces and sums
+        // their energies and statistics in order (the chunks are combined in order below: the
+        // same bits for any thread count). Records are written only on recorded steps: they are
+        // the larger part of the per-pair output, and memory traffic is what the step costs at
+        // large N.
+        const PAIR_CHUNK: usize = 1024;
+        let chunk_of_pairs =
+            |c: usize,
+             pc: &[(u32, u32)],
+             hc: &mut [ContactHistory],
+             rc: &mut [PairForce],
+             mut recc: Option<&mut [Option<ContactRecord>]>| {
+                let mut sum = PairSummary::default();
+                for (k, (p, h)) in pc.iter().zip(hc.iter_mut()).enumerate() {
+                    let (r, rec) = solve(p, h);
+                    if let Some((status, it)) = r.status {
+                        sum.stats.add(status, it);
+                    }
+                    sum.elastic += r.elastic;
+                    sum.dissipated += r.dissipated;
+                    if r.depth_ratio > sum.worst.0 {
+                        sum.worst = (r.depth_ratio, c * PAIR_CHUNK + k);
+                    }
+                    rc[k] = PairForce {
+                        force2: r.force2,
+                        torque1: r.torque1,
+                        torque2: r.torque2,
+                    };
+                    if let Some(recs) = recc.as_deref_mut() {
+                        recs[k] = rec;
+                    }
+                }
+                sum
+            };
+        scratch.results.resize(pairs.len(), PairForce::default());
+        let summaries: Vec<PairSummary> = if record {
+            scratch.pair_records.clear();
+            scratch.pair_records.resize(pairs.len(), None);
+            pairs
+                .par_chunks(PAIR_CHUNK)
+                .zip(self.pair_hist.par_chunks_mut(PAIR_CHUNK))
+                .zip(scratch.results.par_chunks_mut(PAIR_CHUNK))
+                .zip(scratch.pair_records.par_chunks_mut(PAIR_CHUNK))
+                .enumerate()
+                .map(|(c, (((p, h), r), rec))| chunk_of_pairs(c, p, h, r, Some(rec)))
+                .collect()
         } else {
-            scratch.results.par_extend(narrow.map(|(r, _)| r));
-        }
+            pairs
+                .par_chunks(PAIR_CHUNK)
+                .zip(self.pair_hist.par_chunks_mut(PAIR_CHUNK))
+                .zip(scratch.results.par_chunks_mut(PAIR_CHUNK))
+                .enumerate()
+                .map(|(c, ((p, h), r))| chunk_of_pairs(c, p, h, r, None))
+                .collect()
+        };
         let results = &scratch.results;
         times.narrow += clock.lap();
 
@@ -812,14 +877,22 @@ impl Simulation {
         // On recorded steps every slot is written below (Some or None), so the buffer is only
         // resized, not cleared; other steps leave it untouched.
         scratch.ext_records.resize(n * chunk, None);
+        // Kept out of `GrainSums` (most beds have no kinematic body): one slot per grain and
+        // body, and one unused slot per grain without bodies so the chunks line up.
+        let nb = bodies.len().max(1);
+        scratch.body_force.resize(n * nb, DVec3::ZERO);
         scratch.sums.clear();
         scratch.sums.par_extend(
             (0..n)
                 .into_par_iter()
                 .zip(self.ext_hist.par_chunks_mut(chunk))
                 .zip(scratch.ext_records.par_chunks_mut(chunk))
-                .map(|((g, hist), recs)| {
+                .zip(scratch.body_force.par_chunks_mut(nb))
+                .map(|(((g, hist), recs), body_force)| {
                     let mut s = GrainSums::default();
+                    if !bodies.is_empty() {
+                        body_force.fill(DVec3::ZERO);
+                    }
                     let shape = &shapes[g];
                     let me = &motions[g];
                     let mass = grains.body[g].mass;
@@ -914,7 +987,7 @@ impl Simulation {
                             &mut recs[walls.len() + b],
                             &mut s,
                         ) {
-                            s.body_force[b] = on_body;
+                            body_force[b] = on_body;
                             s.power += (-on_body).dot(body.velocity);
                         }
                     }
@@ -937,28 +1010,9 @@ impl Simulation {
         let sums = &scratch.sums;
         times.grains += clock.lap();
 
-        // 5. One parallel pass over the pair results in fixed chunks: energy sums (each chunk
-        // summed in order, chunks combined in order: the same bits for any thread count), solver
-        // statistics (integer counts) and the deepest overlap (ties go to the lower index).
+        // 5. The pair chunks' sums combined in order; the deepest overlap (ties to the lower
+        // index).
         const CHUNK: usize = 4096;
-        let summaries: Vec<PairSummary> = results
-            .par_chunks(CHUNK)
-            .enumerate()
-            .map(|(c, chunk)| {
-                let mut sum = PairSummary::default();
-                for (k, r) in chunk.iter().enumerate() {
-                    if let Some((status, it)) = r.status {
-                        sum.stats.add(status, it);
-                    }
-                    sum.elastic += r.elastic;
-                    sum.dissipated += r.dissipated;
-                    if r.depth_ratio > sum.worst.0 {
-                        sum.worst = (r.depth_ratio, c * CHUNK + k);
-                    }
-                }
-                sum
-            })
-            .collect();
         let mut pair_total = PairSummary::default();
         for sum in &summaries {
             pair_total.stats.merge(&sum.stats);
@@ -979,37 +1033,55 @@ impl Simulation {
                 ),
             );
         }
-        // In parallel, with the answers of a serial scan: the lowest non-finite grain, and the
-        // deepest wall or body overlap (ties to the lower index).
-        if let Some(g) = sums
-            .par_iter()
-            .position_first(|s| !(s.force.is_finite() && s.torque.is_finite()))
-        {
+        // Per-grain totals in fixed chunks, each summed in order and the chunks combined in
+        // order: the same bits for any thread count; with them the watchdog's answers of a serial
+        // scan.
+        let body_force = &scratch.body_force;
+        let totals: Vec<GrainTotals> = sums
+            .par_chunks(CHUNK)
+            .zip(self.grains.body.par_chunks(CHUNK))
+            .zip(body_force.par_chunks(CHUNK * nb))
+            .enumerate()
+            .map(|(c, ((chunk, bodies_of), forces_of))| {
+                let mut t = GrainTotals::default();
+                for (k, (s, b)) in chunk.iter().zip(bodies_of).enumerate() {
+                    t.elastic += s.elastic;
+                    t.dissipated += s.dissipated;
+                    t.power += s.power;
+                    for (f, g) in t.body_force.iter_mut().zip(&forces_of[k * nb..][..nb]) {
+                        *f += *g;
+                    }
+                    let weight = if b.flags.gravity {
+                        cfg.gravity * b.mass
+                    } else {
+                        DVec3::ZERO
+                    };
+                    t.net += (s.force + weight).length();
+                    t.contact += s.contact_force_sum;
+                    if t.non_finite.is_none() && !(s.force.is_finite() && s.torque.is_finite()) {
+                        t.non_finite = Some(c * CHUNK + k);
+                    }
+                    if s.depth_ratio > t.worst.0 {
+                        t.worst = (s.depth_ratio, c * CHUNK + k);
+                    }
+                }
+                t
+            })
+            .collect();
+        if let Some(g) = totals.iter().find_map(|t| t.non_finite) {
             return Err(self.unstable(format!(
                 "grain {}: non-finite force {:?}",
                 grains.id[g],
                 sums[g].force.to_array()
             )));
         }
-        let (ratio, g) = sums
-            .par_iter()
-            .enumerate()
-            .map(|(g, s)| (s.depth_ratio, g))
-            .reduce(
-                || (0.0, usize::MAX),
-                |a, b| {
-                    if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) {
-                        b
-                    } else {
-                        a
-                    }
-                },
-            );
-        if ratio > worst.0 {
-            worst = (
-                ratio,
-                format!("grain {} against a wall or body", grains.id[g]),
-            );
+        for t in &totals {
+            if t.worst.0 > worst.0 {
+                worst = (
+                    t.worst.0,
+                    format!("grain {} against a wall or body", grains.id[t.worst.1]),
+                );
+            }
         }
         if worst.0 > cfg.max_overlap_ratio {
             return Err(self.unstable(format!(
@@ -1023,33 +1095,10 @@ impl Simulation {
         let mut elastic = pair_total.elastic;
         let mut dissipated = pair_total.dissipated;
         self.records.clear();
-        self.records
-            .par_extend(scratch.pair_records.par_iter().filter_map(|r| *r));
-        // Per-grain totals in fixed chunks, each summed in order and the chunks combined in
-        // order: the same bits for any thread count.
-        let totals: Vec<GrainTotals> = sums
-            .par_chunks(CHUNK)
-            .zip(self.grains.body.par_chunks(CHUNK))
-            .map(|(chunk, bodies_of)| {
-                let mut t = GrainTotals::default();
-                for (s, b) in chunk.iter().zip(bodies_of) {
-                    t.elastic += s.elastic;
-                    t.dissipated += s.dissipated;
-                    t.power += s.power;
-                    for (f, g) in t.body_force.iter_mut().zip(&s.body_force) {
-                        *f += *g;
-                    }
-                    let weight = if b.flags.gravity {
-                        cfg.gravity * b.mass
-                    } else {
-                        DVec3::ZERO
-                    };
-                    t.net += (s.force + weight).length();
-                    t.contact += s.contact_force_sum;
-                }
-                t
-            })
-            .collect();
+        if record {
+            self.records
+                .par_extend(scratch.pair_records.par_iter().filter_map(|r| *r));
+        }
         let mut power = 0.0;
         let mut body_forces = vec![DVec3::ZERO; bodies.len()];
         let (mut net, mut contact) = (0.0, 0.0);
@@ -1057,7 +1106,7 @@ impl Simulation {
             elastic += t.elastic;
             dissipated += t.dissipated;
             power += t.power;
-            for (f, g) in body_forces.iter_mut().zip(&t.body_force) {
+            for (f, g) in body_forces.iter_mut().zip(&t.body_force[..bodies.len()]) {
                 *f += *g;
             }
             net += t.net;

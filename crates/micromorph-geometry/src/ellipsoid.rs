@@ -59,8 +59,10 @@ pub struct Ellipsoid {
     center: DVec3,
     orientation: DQuat,
     semi_axes: DVec3,
-    rotation: DMat3,
-    shape: DMat3,
+    /// Upper triangle of the world shape matrix (m²): M₀₀, M₀₁, M₀₂, M₁₁, M₁₂, M₂₂. M is
+    /// symmetric bit for bit, so six numbers hold it exactly; 128 bytes per grain instead of 224
+    /// keep large beds in cache (the rotation is rebuilt from the quaternion when asked for).
+    shape: [f64; 6],
 }
 
 fn check_finite(field: &'static str, v: &[f64]) -> Result<(), ShapeError> {
@@ -98,8 +100,7 @@ impl Ellipsoid {
             center,
             orientation: q / norm,
             semi_axes,
-            rotation: DMat3::IDENTITY,
-            shape: DMat3::IDENTITY,
+            shape: [0.0; 6],
         };
         e.update_matrices();
         Ok(e)
@@ -139,8 +140,10 @@ impl Ellipsoid {
         // M = R diag(a²) Rᵀ, built column by column and symmetrised exactly.
         let rd = DMat3::from_cols(r.x_axis * a2.x, r.y_axis * a2.y, r.z_axis * a2.z);
         let m = rd * r.transpose();
-        self.rotation = r;
-        self.shape = (m + m.transpose()) * 0.5;
+        let m = (m + m.transpose()) * 0.5;
+        self.shape = [
+            m.x_axis.x, m.y_axis.x, m.z_axis.x, m.y_axis.y, m.z_axis.y, m.z_axis.z,
+        ];
     }
 
     /// Moves the body to a new pose (centre in m, orientation body to world, renormalised).
@@ -163,11 +166,16 @@ impl Ellipsoid {
     }
     /// Rotation matrix, body to world: its columns are the body axes in world coordinates.
     pub fn rotation(&self) -> DMat3 {
-        self.rotation
+        DMat3::from_quat(self.orientation)
     }
     /// World shape matrix `M = R diag(a1², a2², a3²) Rᵀ` (m²).
     pub fn shape_matrix(&self) -> DMat3 {
-        self.shape
+        let [m00, m01, m02, m11, m12, m22] = self.shape;
+        DMat3::from_cols(
+            DVec3::new(m00, m01, m02),
+            DVec3::new(m01, m11, m12),
+            DVec3::new(m02, m12, m22),
+        )
     }
     /// True when all three semi-axes are exactly equal: the closed-form sphere paths apply.
     pub fn is_sphere(&self) -> bool {
@@ -184,12 +192,12 @@ impl Ellipsoid {
 
     /// Support function `h(n) = n·c + √(nᵀMn)` (m) for a unit direction `n` (world).
     pub fn support(&self, n: DVec3) -> f64 {
-        n.dot(self.center) + n.dot(self.shape * n).sqrt()
+        n.dot(self.center) + n.dot(self.shape_matrix() * n).sqrt()
     }
 
     /// The surface point whose outward unit normal is `n`: `c + Mn/√(nᵀMn)` (m, world).
     pub fn support_point(&self, n: DVec3) -> DVec3 {
-        let mn = self.shape * n;
+        let mn = self.shape_matrix() * n;
         self.center + mn / n.dot(mn).sqrt()
     }
 
@@ -199,14 +207,14 @@ impl Ellipsoid {
     /// `W = M/σ − (Mn)(Mn)ᵀ/σ³` with `σ = √(nᵀMn)`: symmetric, `W n = 0`, and restricted to the
     /// tangent plane its eigenvalues are the two principal radii of curvature.
     pub fn radius_of_curvature(&self, n: DVec3) -> DMat3 {
-        let mn = self.shape * n;
+        let mn = self.shape_matrix() * n;
         let sigma = n.dot(mn).sqrt();
-        crate::contact::curvature_tensor(self.shape, mn / sigma, 1.0 / sigma)
+        crate::contact::curvature_tensor(self.shape_matrix(), mn / sigma, 1.0 / sigma)
     }
 
     /// True when `x` (m, world) lies inside or on the surface.
     pub fn contains(&self, x: DVec3) -> bool {
-        let local = self.rotation.transpose() * (x - self.center);
+        let local = self.rotation().transpose() * (x - self.center);
         (local / self.semi_axes).length_squared() <= 1.0
     }
 
@@ -230,7 +238,7 @@ impl Ellipsoid {
 
     /// Tight axis-aligned bounding box (m, world): half-extent `√M_ii` along world axis i.
     pub fn aabb(&self) -> Aabb {
-        let m = self.shape;
+        let m = self.shape_matrix();
         let half = DVec3::new(m.x_axis.x, m.y_axis.y, m.z_axis.z).map(f64::sqrt);
         Aabb {
             min: self.center - half,
