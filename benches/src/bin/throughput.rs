@@ -12,7 +12,7 @@
 //! and candidate pairs per grain, the share of each phase of the step (`phase_<name>=`, from
 //! [`Simulation::phase_times`]) and the narrow phase's wall time per candidate pair (ns, the
 //! law included). `--peer-bed FILE` times the peer benchmark's settled sphere bed instead (see
-//! `cargo xtask bench --peer`).
+//! `cargo xtask bench --peer`). A markdown table of all scenes (docs/performance.md) follows.
 
 use std::time::Instant;
 
@@ -128,7 +128,7 @@ fn settled(ellipsoids: bool, n: usize) -> Simulation {
 /// quartz spheres (E = 29 GPa, ν = 0.25, ρ = 2650 kg/m³), Hertz–Mindlin, μ = 0.5 for grains and
 /// walls, restitution 0.9, gravity, the square open box of side L = ⌈1000·(N·V̄/0.6)^⅓⌉/1000 m,
 /// Δt = 5e-6 s, skin 0.5 mm. Like the LAMMPS and Yade anchors it starts from rest with no
-/// contact history.
+/// contact history. The grains are sorted by cell once (ids stay stable).
 fn peer_bed(path: &str) -> Simulation {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("--peer-bed {path}: {e}"));
     let mut grains = Grains::default();
@@ -165,22 +165,73 @@ fn peer_bed(path: &str) -> Simulation {
     let walls = open_box(DVec3::ZERO, DVec3::new(side, side, 1.0), 0).unwrap();
     let mut config = scene(false, 8).config;
     config.damping_ratio = micromorph_contact::restitution::damping_ratio_for(0.9);
-    config.reorder_every = 0;
-    Simulation::new(config, grains, walls, vec![], 1).unwrap()
+    config.reorder_every = 10;
+    let mut sim = Simulation::new(config, grains, walls, vec![], 1).unwrap();
+    // The export lists grains by id, in insertion order: sort them by cell once, as LIGGGHTS
+    // sorts its atoms (`atom_modify sort`, on by default), so both codes start with spatial
+    // locality.
+    sim.reorder_by_cell();
+    sim
 }
 
 /// The share of each phase of the step over the timed steps (`before` and `after` bracket them),
 /// and the narrow phase's time per candidate pair (ns), as ` phase_<name>=<share>` fields.
-fn phase_fields(before: PhaseTimes, after: PhaseTimes, candidate_pairs: f64) -> String {
+fn phase_fields(
+    before: PhaseTimes,
+    after: PhaseTimes,
+    candidate_pairs: f64,
+) -> (String, [f64; 6], f64) {
     let (b, a) = (before.phases(), after.phases());
     let total = after.total() - before.total();
     let mut out = String::new();
-    for ((name, t0), (_, t1)) in b.iter().zip(a.iter()) {
-        out += &format!(" phase_{name}={:.3}", (t1 - t0) / total);
+    let mut shares = [0.0; 6];
+    for (k, ((name, t0), (_, t1))) in b.iter().zip(a.iter()).enumerate() {
+        shares[k] = (t1 - t0) / total;
+        out += &format!(" phase_{name}={:.3}", shares[k]);
     }
-    let narrow = after.narrow - before.narrow;
-    out += &format!(" narrow_ns_per_pair={:.1}", narrow * 1e9 / candidate_pairs);
-    out
+    let ns = (after.narrow - before.narrow) * 1e9 / candidate_pairs;
+    out += &format!(" narrow_ns_per_pair={ns:.1}");
+    (out, shares, ns)
+}
+
+/// What a timed stretch of steps measured.
+struct Timed {
+    /// Particle-steps per second over all threads.
+    rate: f64,
+    /// Candidate pairs solved per grain and step.
+    candidates: f64,
+    /// The ` phase_…=` fields of [`phase_fields`].
+    phases: String,
+    /// Share of each phase, in [`PhaseTimes::phases`] order.
+    shares: [f64; 6],
+    /// Narrow-phase wall time per candidate pair (ns).
+    narrow_ns: f64,
+}
+
+/// `warmup` untimed steps, then `steps` timed ones with contact records on one step in 100 (as
+/// a run sampling every 100 steps) or on every step with `all_records`.
+fn timed(sim: &mut Simulation, warmup: usize, steps: usize, all_records: bool) -> Timed {
+    for _ in 0..warmup {
+        sim.step().unwrap();
+    }
+    let n = sim.grains.len();
+    let solves0 = sim.stats.solves;
+    let times0 = sim.phase_times();
+    let start = Instant::now();
+    for k in 0..steps {
+        sim.set_record_contacts(all_records || (k + 1) % 100 == 0 || k + 1 == steps);
+        sim.step().unwrap();
+    }
+    let secs = start.elapsed().as_secs_f64();
+    let solves = (sim.stats.solves - solves0) as f64;
+    let (phases, shares, narrow_ns) = phase_fields(times0, sim.phase_times(), solves);
+    Timed {
+        rate: (n * steps) as f64 / secs,
+        candidates: solves / (steps * n) as f64,
+        phases,
+        shares,
+        narrow_ns,
+    }
 }
 
 fn main() {
@@ -217,17 +268,7 @@ fn main() {
             let mut sim = peer_bed(&path);
             let n = sim.grains.len();
             // The peer's 200 untimed warm-up steps.
-            for _ in 0..200 {
-                sim.step().unwrap();
-            }
-            let solves0 = sim.stats.solves;
-            let times0 = sim.phase_times();
-            let start = Instant::now();
-            for k in 0..steps {
-                sim.set_record_contacts((k + 1) % 100 == 0 || k + 1 == steps);
-                sim.step().unwrap();
-            }
-            let secs = start.elapsed().as_secs_f64();
+            let run = timed(&mut sim, 200, steps, false);
             let pairs = sim
                 .contacts()
                 .iter()
@@ -239,18 +280,22 @@ fn main() {
                 .iter()
                 .map(|b| b.velocity.length())
                 .fold(0.0f64, f64::max);
-            let all_solves = (sim.stats.solves - solves0) as f64;
-            let solves = all_solves / (steps * n) as f64;
             println!(
-                "bench scene=peer-bed n={n} threads={t} particle_steps_per_s={:.4e} contacts_per_particle={:.2} candidate_pairs_per_particle={solves:.2} max_speed={max_speed:.3e}{}",
-                (n * steps) as f64 / secs,
+                "bench scene=peer-bed n={n} threads={t} particle_steps_per_s={:.4e} contacts_per_particle={:.2} candidate_pairs_per_particle={:.2} max_speed={max_speed:.3e}{}",
+                run.rate,
                 2.0 * pairs as f64 / n as f64,
-                phase_fields(times0, sim.phase_times(), all_solves)
+                run.candidates,
+                run.phases
             );
         });
         return;
     }
     let all_records = args.iter().any(|a| a == "--records");
+    // The table of docs/performance.md, printed at the end.
+    let mut table = vec![
+        "| scene | N | threads | particle-steps/s | per core | contacts / grain | candidates / grain | narrow ns / pair | shapes | broadphase | narrow | grains | reduce | integrate |".to_string(),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|".to_string(),
+    ];
     for name in &scenes {
         for &n in &sizes {
             for &t in &threads {
@@ -258,46 +303,42 @@ fn main() {
                     .num_threads(t)
                     .build()
                     .unwrap();
-                let (rate, contacts, narrow, phases) = pool.install(|| {
-                    let mut sim = if settled_beds {
-                        settled(*name == "ellipsoids", n)
-                    } else {
-                        scene(*name == "ellipsoids", n)
-                    };
-                    for _ in 0..20 {
-                        sim.step().unwrap();
-                    }
-                    let solves0 = sim.stats.solves;
-                    let times0 = sim.phase_times();
-                    let start = Instant::now();
-                    for k in 0..steps {
-                        // As a run sampling every 100 steps: records on those steps only.
-                        sim.set_record_contacts(
-                            all_records || (k + 1) % 100 == 0 || k + 1 == steps,
-                        );
-                        sim.step().unwrap();
-                    }
-                    let secs = start.elapsed().as_secs_f64();
+                // Built (and for --settled deposited) on all cores: the bed is the same bit for
+                // bit with any thread count.
+                let mut sim = if settled_beds {
+                    settled(*name == "ellipsoids", n)
+                } else {
+                    scene(*name == "ellipsoids", n)
+                };
+                let (run, contacts) = pool.install(|| {
+                    let run = timed(&mut sim, 20, steps, all_records);
                     eprintln!(
                         "  {name} n={n} threads={t}: {} Verlet builds in total",
                         sim.rebuilds()
                     );
-                    let contacts = sim.contacts().len() as f64 / n as f64;
-                    let all_solves = (sim.stats.solves - solves0) as f64;
-                    let solves = all_solves / steps as f64;
-                    let phases = phase_fields(times0, sim.phase_times(), all_solves);
-                    (
-                        (n * steps) as f64 / secs,
-                        contacts,
-                        solves / n as f64,
-                        phases,
-                    )
+                    (run, sim.contacts().len() as f64 / n as f64)
                 });
                 println!(
-                    "bench scene={name} n={n} threads={t} particle_steps_per_s={rate:.4e} per_core={:.4e} contacts_per_particle={contacts:.2} candidate_pairs_per_particle={narrow:.2}{phases}",
-                    rate / t as f64
+                    "bench scene={name} n={n} threads={t} particle_steps_per_s={:.4e} per_core={:.4e} contacts_per_particle={contacts:.2} candidate_pairs_per_particle={:.2}{}",
+                    run.rate,
+                    run.rate / t as f64,
+                    run.candidates,
+                    run.phases
                 );
+                let shares: Vec<String> = run.shares.iter().map(|x| format!("{x:.2}")).collect();
+                table.push(format!(
+                    "| {name} | {n} | {t} | {:.3e} | {:.3e} | {contacts:.2} | {:.2} | {:.1} | {} |",
+                    run.rate,
+                    run.rate / t as f64,
+                    run.candidates,
+                    run.narrow_ns,
+                    shares.join(" | ")
+                ));
             }
         }
+    }
+    println!();
+    for row in table {
+        println!("{row}");
     }
 }
