@@ -110,7 +110,17 @@ fn main() -> anyhow::Result<()> {
                 "--",
             ];
             all.extend(args.iter().map(String::as_str));
-            cargo(&all)
+            cargo(&all)?;
+            let peer_installed = Command::new("sh")
+                .args(["-c", "command -v liggghts"])
+                .output()
+                .is_ok_and(|o| o.status.success());
+            if peer_installed {
+                println!(
+                    "liggghts is installed: `cargo xtask bench --peer` times both codes on its settled bed"
+                );
+            }
+            Ok(())
         }
         Task::RunScenario {
             scenario,
