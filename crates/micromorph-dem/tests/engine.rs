@@ -89,6 +89,27 @@ fn resumed_run_ends_bitwise_identical() {
 }
 
 #[test]
+fn phase_times_account_for_the_wall_time_of_the_steps() {
+    let mut sim = bed(300, 0.04, config(4e-6, 5e7, 0.3, 0.0), 9);
+    assert_eq!(sim.phase_times().total(), 0.0);
+    let start = std::time::Instant::now();
+    run(&mut sim, 2000);
+    let wall = start.elapsed().as_secs_f64();
+    let t = sim.phase_times();
+    for (name, secs) in t.phases() {
+        assert!(secs >= 0.0 && secs.is_finite(), "{name}: {secs} s");
+    }
+    // The phases cover the step, and nothing outside it (a margin for the loop around it and
+    // for the scheduler on a loaded machine).
+    assert!(
+        t.total() <= wall && t.total() > 0.8 * wall,
+        "phases {} s against {wall} s of stepping",
+        t.total()
+    );
+    assert!(t.narrow > 0.0 && t.integrate > 0.0 && t.broadphase > 0.0);
+}
+
+#[test]
 fn contact_records_change_nothing_but_the_records() {
     let mut a = bed(300, 0.04, config(4e-6, 5e7, 0.3, 0.0), 8);
     let mut b = a.clone();

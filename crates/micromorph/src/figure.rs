@@ -278,3 +278,43 @@ pub fn cost_error_plot(
         .with_context(|| format!("cannot write {}", png.display()))?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn png_size(path: &Path) -> (u32, u32) {
+        let bytes = std::fs::read(path).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "not a PNG");
+        // IHDR: width and height, big-endian, right after the chunk header.
+        let be = |k: usize| u32::from_be_bytes(bytes[k..k + 4].try_into().unwrap());
+        (be(16), be(20))
+    }
+
+    #[test]
+    fn cost_error_plot_writes_a_png_and_refuses_an_empty_plot() {
+        let dir = std::env::temp_dir().join(format!("micromorph-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let png = dir.join("plot.png");
+        let series = [
+            CostError {
+                label: "a",
+                points: vec![(100.0, 1e-9), (200.0, 1e-15), (0.0, 1.0)],
+            },
+            CostError {
+                label: "b",
+                points: vec![(5000.0, 5e-4)],
+            },
+        ];
+        cost_error_plot(&png, "t", "x", "y", &series).unwrap();
+        assert_eq!(png_size(&png), (900, 620));
+        // Only non-positive values: nothing to draw on log axes, and the error says so.
+        let empty = [CostError {
+            label: "c",
+            points: vec![(0.0, 1.0), (1.0, -2.0)],
+        }];
+        let err = cost_error_plot(&png, "nothing", "x", "y", &empty).unwrap_err();
+        assert!(err.to_string().contains("nothing to plot"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
