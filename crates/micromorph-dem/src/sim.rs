@@ -729,23 +729,8 @@ impl Simulation {
                 };
                 return (r, None);
             }
-            // Two spheres apart: the closed form's depth, without building its geometry
-            // (about half of all candidate pairs in a sphere bed).
-            let (si, sj) = (&shapes[i], &shapes[j]);
-            if si.is_sphere() && sj.is_sphere() {
-                let gap =
-                    (si.semi_axes().x + sj.semi_axes().x) - (sj.center() - si.center()).length();
-                if gap.is_nan() || gap <= 0.0 {
-                    reset(h);
-                    let r = PairResult {
-                        status: Some((ContactStatus::ClosedForm, 0)),
-                        ..Default::default()
-                    };
-                    return (r, None);
-                }
-            }
             let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
-            let geom = ellipsoid_ellipsoid(si, sj, warm, &cfg.solver);
+            let geom = ellipsoid_ellipsoid(&shapes[i], &shapes[j], warm, &cfg.solver);
             let status = Some((geom.status, geom.iterations));
             if !geom.overlaps() {
                 reset(h);
