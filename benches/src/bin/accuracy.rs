@@ -48,6 +48,11 @@ fn cases(n: usize) -> Vec<Case> {
         .collect()
 }
 
+/// Angle between two unit vectors (rad), accurate at small angles.
+fn angle(a: DVec3, b: DVec3) -> f64 {
+    a.cross(b).length().atan2(a.dot(b))
+}
+
 fn time_per_contact(reps: usize, f: impl Fn() -> usize) -> f64 {
     let mut best = f64::INFINITY;
     for _ in 0..5 {
@@ -71,12 +76,7 @@ fn sextic_row(set: &[Case]) -> (f64, f64, f64) {
         match benches::sextic::contact(&c.e1, &c.moved) {
             Some(s) => {
                 derr.push((s.depth - c.depth).abs() / c.ell);
-                nerr.push(
-                    s.normal
-                        .cross(c.normal)
-                        .length()
-                        .atan2(s.normal.dot(c.normal)),
-                );
+                nerr.push(angle(s.normal, c.normal));
             }
             // A moved pair can have separated (the reference depth is then negative): "no
             // contact" is the right answer there, and only misses of real overlaps count.
@@ -149,12 +149,7 @@ fn main() {
             for (k, warm) in [Some(c.warm), None].into_iter().enumerate() {
                 let g = ellipsoid_ellipsoid(&c.e1, &c.moved, warm, &opts);
                 dmax[k] = dmax[k].max((g.depth - c.depth).abs() / c.ell);
-                nmax[k] = nmax[k].max(
-                    g.normal
-                        .cross(c.normal)
-                        .length()
-                        .atan2(g.normal.dot(c.normal)),
-                );
+                nmax[k] = nmax[k].max(angle(g.normal, c.normal));
                 nc += usize::from(g.status == micromorph_geometry::ContactStatus::NotConverged);
             }
         }

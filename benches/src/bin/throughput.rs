@@ -22,6 +22,18 @@ use micromorph_dem::{EngineConfig, Grains, PhaseTimes, Simulation, open_box};
 use micromorph_geometry::{Ellipsoid, SolverOptions};
 use micromorph_integrator::{BodyFlags, RigidBody};
 
+/// Adds grain `id` of shape `e` at rest, material 0, quartz density (2650 kg/m³).
+fn push_quartz(grains: &mut Grains, id: u64, e: Ellipsoid) {
+    let body = RigidBody::new(
+        e.center(),
+        e.orientation(),
+        e.mass(2650.0),
+        e.principal_inertia(2650.0),
+        BodyFlags::default(),
+    );
+    grains.push(id, e.semi_axes(), 0, body);
+}
+
 fn scene(ellipsoids: bool, n: usize) -> Simulation {
     let axes = if ellipsoids {
         DVec3::new(2e-3, 1.6e-3, 1.2e-3)
@@ -36,18 +48,10 @@ fn scene(ellipsoids: bool, n: usize) -> Simulation {
     for k in 0..n {
         let (i, j, l) = (k % nx, (k / nx) % ny, k / (nx * ny));
         let x = DVec3::new(i as f64 + 0.5, j as f64 + 0.5, l as f64 + 0.5) * spacing;
-        let e = Ellipsoid::new(x, DQuat::IDENTITY, axes).unwrap();
-        grains.push(
+        push_quartz(
+            &mut grains,
             k as u64,
-            axes,
-            0,
-            RigidBody::new(
-                x,
-                DQuat::IDENTITY,
-                e.mass(2650.0),
-                e.principal_inertia(2650.0),
-                BodyFlags::default(),
-            ),
+            Ellipsoid::new(x, DQuat::IDENTITY, axes).unwrap(),
         );
     }
     let max = DVec3::new(nx as f64 * spacing.x, ny as f64 * spacing.y, 1.0);
@@ -145,18 +149,7 @@ fn peer_bed(path: &str) -> Simulation {
         let (x, r) = (DVec3::new(f[1], f[2], f[3]), f[4]);
         let e = Ellipsoid::sphere(x, r)
             .unwrap_or_else(|err| panic!("{path}, line {}: radius {r} m: {err}", k + 1));
-        grains.push(
-            f[0] as u64,
-            DVec3::splat(r),
-            0,
-            RigidBody::new(
-                x,
-                DQuat::IDENTITY,
-                e.mass(2650.0),
-                e.principal_inertia(2650.0),
-                BodyFlags::default(),
-            ),
-        );
+        push_quartz(&mut grains, f[0] as u64, e);
     }
     let n = grains.len();
     assert!(n > 0, "--peer-bed {path}: no `id x y z radius` lines");
