@@ -168,7 +168,16 @@ pub fn relative_velocity(
 /// Torques (N m) on bodies 1 and 2 about their centres from `force_on_2` acting at `x`.
 #[inline]
 pub fn torques(x: DVec3, c1: DVec3, c2: DVec3, force_on_2: DVec3) -> (DVec3, DVec3) {
-    ((x - c1).cross(-force_on_2), (x - c2).cross(force_on_2))
+    (
+        torque_about(x, c1, -force_on_2),
+        torque_about(x, c2, force_on_2),
+    )
+}
+
+/// Torque (N m) about `centre` of `force` (N) acting at the point `x` (m).
+#[inline]
+pub fn torque_about(x: DVec3, centre: DVec3, force: DVec3) -> DVec3 {
+    (x - centre).cross(force)
 }
 
 /// Carries the stored spring from the old tangent plane into the new one: the minimal rotation

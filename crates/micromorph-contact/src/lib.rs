@@ -43,6 +43,6 @@ pub mod restitution;
 
 pub use law::{
     BodyMotion, ContactHistory, ContactResponse, Law, RelativeMotion, evaluate, relative_velocity,
-    torques,
+    torque_about, torques,
 };
 pub use material::{Material, MaterialError, PairParameters, effective_mass};

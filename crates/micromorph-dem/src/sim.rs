@@ -3,7 +3,8 @@
 use glam::DVec3;
 use micromorph_broadphase::VerletList;
 use micromorph_contact::{
-    BodyMotion, ContactHistory, PairParameters, RelativeMotion, effective_mass, evaluate, torques,
+    BodyMotion, ContactHistory, PairParameters, RelativeMotion, effective_mass, evaluate,
+    torque_about,
 };
 use micromorph_geometry::{
     ContactStatus, Ellipsoid, ellipsoid_ellipsoid, ellipsoid_plane, separated_along,
@@ -87,9 +88,15 @@ pub struct ContactRecord {
 /// memory-bound).
 #[inline(always)]
 fn reset(h: &mut ContactHistory) {
-    if h.normal != DVec3::ZERO || h.stiffness != 0.0 {
+    if holds_contact(h) {
         *h = ContactHistory::default();
     }
+}
+
+/// True when a history slot holds a contact (anything [`reset`] would forget).
+#[inline(always)]
+fn holds_contact(h: &ContactHistory) -> bool {
+    h.normal != DVec3::ZERO || h.stiffness != 0.0
 }
 
 /// Empties a record slot, writing only when it holds a record (see [`reset`]).
@@ -104,21 +111,21 @@ fn clear(slot: &mut Option<ContactRecord>) {
 #[derive(Clone, Copy, Debug, Default)]
 struct PairResult {
     force2: DVec3,
-    torque1: DVec3,
-    torque2: DVec3,
+    point: DVec3,
     elastic: f64,
     dissipated: f64,
     depth_ratio: f64,
     status: Option<(ContactStatus, u32)>,
 }
 
-/// The forces of one pair as the gather reads them (the rest of [`PairResult`] is summed per
-/// chunk as soon as the pair is solved, so it never goes to memory).
+/// The force of one pair as the gather reads it: the force on body 2 and where it acts (the
+/// gather takes each grain's torque about its own centre, the very product the pair would
+/// compute; the rest of [`PairResult`] is summed per chunk as soon as the pair is solved, so it
+/// never goes to memory).
 #[derive(Clone, Copy, Debug, Default)]
 struct PairForce {
     force2: DVec3,
-    torque1: DVec3,
-    torque2: DVec3,
+    point: DVec3,
 }
 
 /// What one chunk of pair results adds up to.
@@ -130,6 +137,17 @@ struct PairSummary {
     /// Deepest overlap ratio and its pair index.
     worst: (f64, usize),
 }
+
+/// Force and torque on one grain (N, N m, world): what the integrator reads.
+#[derive(Clone, Copy, Debug, Default)]
+struct GrainLoad {
+    force: DVec3,
+    torque: DVec3,
+}
+
+/// Grains per chunk of the per-grain passes; their sums are added in this fixed grouping, so
+/// the bits do not depend on the thread count.
+const GRAIN_CHUNK: usize = 1024;
 
 /// Per-grain sums of the step.
 #[derive(Clone, Copy, Debug, Default)]
@@ -168,11 +186,10 @@ struct Scratch {
     masses: Vec<f64>,
     results: Vec<PairForce>,
     pair_records: Vec<Option<ContactRecord>>,
-    sums: Vec<GrainSums>,
+    loads: Vec<GrainLoad>,
     /// Force of each grain on each kinematic body (`bodies.len()` per grain, at least one slot).
     body_force: Vec<DVec3>,
     ext_records: Vec<Option<ContactRecord>>,
-    integrated: Vec<(f64, f64, f64, f64)>,
 }
 
 /// A DEM simulation of ellipsoidal grains.
@@ -200,6 +217,10 @@ pub struct Simulation {
     pub(crate) pair_hist: Vec<ContactHistory>,
     /// Wall then body histories, `walls.len() + bodies.len()` per grain.
     pub(crate) ext_hist: Vec<ContactHistory>,
+    /// Per grain: some wall or body slot of `ext_hist` holds a contact. A grain without one
+    /// that is far from every wall skips its slots altogether (large beds are memory-bound,
+    /// and most grains touch no wall).
+    ext_touched: Vec<bool>,
     adjacency_start: Vec<u32>,
     adjacency: Vec<u32>,
     records: Vec<ContactRecord>,
@@ -300,6 +321,7 @@ impl Simulation {
             rng: Rng::new(seed),
             pair_hist: Vec::new(),
             ext_hist: vec![ContactHistory::default(); n * ext.max(1)],
+            ext_touched: vec![false; n],
             adjacency_start: vec![0; n + 1],
             adjacency: Vec::new(),
             records: Vec::new(),
@@ -506,6 +528,7 @@ impl Simulation {
             .iter()
             .flat_map(|&k| ext[k * chunk..(k + 1) * chunk].iter().copied())
             .collect();
+        self.ext_touched = perm.iter().map(|&k| self.ext_touched[k]).collect();
         let reference = self.verlet.reference_positions();
         let reference: Vec<DVec3> = if reference.len() == n {
             perm.iter().map(|&k| reference[k]).collect()
@@ -762,12 +785,10 @@ impl Simulation {
                 h,
                 elapsed.max(f64::MIN_POSITIVE),
             );
-            let (t1, t2) = torques(geom.point, motions[i].centre, motions[j].centre, r.force);
             let ell = shapes[i].min_semi_axis().min(shapes[j].min_semi_axis());
             let result = PairResult {
                 force2: r.force,
-                torque1: t1,
-                torque2: t2,
+                point: geom.point,
                 elastic: r.elastic_energy,
                 dissipated: r.dissipated,
                 depth_ratio: geom.depth / ell,
@@ -810,8 +831,7 @@ impl Simulation {
                     }
                     rc[k] = PairForce {
                         force2: r.force2,
-                        torque1: r.torque1,
-                        torque2: r.torque2,
+                        point: r.point,
                     };
                     if let Some(recs) = recc.as_deref_mut() {
                         recs[k] = rec;
@@ -866,138 +886,194 @@ impl Simulation {
         // body, and one unused slot per grain without bodies so the chunks line up.
         let nb = bodies.len().max(1);
         scratch.body_force.resize(n * nb, DVec3::ZERO);
-        scratch.sums.clear();
-        scratch.sums.par_extend(
-            (0..n)
-                .into_par_iter()
-                .zip(self.ext_hist.par_chunks_mut(chunk))
-                .zip(scratch.ext_records.par_chunks_mut(chunk))
-                .zip(scratch.body_force.par_chunks_mut(nb))
-                .map(|(((g, hist), recs), body_force)| {
-                    let mut s = GrainSums::default();
-                    if !bodies.is_empty() {
-                        body_force.fill(DVec3::ZERO);
+        // The load of one grain: its walls and kinematic bodies, then the gather of its pair
+        // forces in the fixed CSR order.
+        let grain_load = |g: usize,
+                          touched: &mut bool,
+                          hist: &mut [ContactHistory],
+                          recs: &mut [Option<ContactRecord>],
+                          body_force: &mut [DVec3]| {
+            let mut s = GrainSums::default();
+            if !bodies.is_empty() {
+                body_force.fill(DVec3::ZERO);
+            }
+            let shape = &shapes[g];
+            let me = &motions[g];
+            let mass = masses[g];
+            let apply = |geom: micromorph_geometry::ContactGeometry,
+                         other: BodyMotion,
+                         params: &PairParameters,
+                         h: &mut ContactHistory,
+                         partner: Partner,
+                         slot: &mut Option<ContactRecord>,
+                         s: &mut GrainSums| {
+                if !geom.overlaps() {
+                    reset(h);
+                    if record {
+                        clear(slot);
                     }
-                    let shape = &shapes[g];
-                    let me = &motions[g];
-                    let mass = grains.body[g].mass;
-                    let apply = |geom: micromorph_geometry::ContactGeometry,
-                                 other: BodyMotion,
-                                 params: &PairParameters,
-                                 h: &mut ContactHistory,
-                                 partner: Partner,
-                                 slot: &mut Option<ContactRecord>,
-                                 s: &mut GrainSums| {
-                        if !geom.overlaps() {
-                            reset(h);
-                            if record {
-                                clear(slot);
-                            }
-                            return None;
-                        }
-                        let rel =
-                            RelativeMotion::new(geom.point, geom.normal, h, me, &other, elapsed);
-                        let r = evaluate(
-                            cfg.law,
-                            params,
-                            &geom,
-                            &rel,
-                            mass,
-                            h,
-                            elapsed.max(f64::MIN_POSITIVE),
-                        );
-                        let f = -r.force;
-                        s.force += f;
-                        s.torque += (geom.point - me.centre).cross(f);
-                        s.elastic += r.elastic_energy;
-                        s.dissipated += r.dissipated;
-                        s.contact_force_sum += f.length();
-                        s.depth_ratio = s.depth_ratio.max(geom.depth / shape.min_semi_axis());
-                        *slot = record.then_some(ContactRecord {
-                            grain: g as u32,
-                            partner,
-                            point: geom.point,
-                            point_grain: geom.point1,
-                            point_partner: geom.point2,
-                            normal: geom.normal,
-                            force: f,
-                            depth: geom.depth,
-                        });
-                        Some(r.force)
+                    return None;
+                }
+                let rel = RelativeMotion::new(geom.point, geom.normal, h, me, &other, elapsed);
+                let r = evaluate(
+                    cfg.law,
+                    params,
+                    &geom,
+                    &rel,
+                    mass,
+                    h,
+                    elapsed.max(f64::MIN_POSITIVE),
+                );
+                let f = -r.force;
+                s.force += f;
+                s.torque += torque_about(geom.point, me.centre, f);
+                s.elastic += r.elastic_energy;
+                s.dissipated += r.dissipated;
+                s.contact_force_sum += f.length();
+                s.depth_ratio = s.depth_ratio.max(geom.depth / shape.min_semi_axis());
+                *slot = record.then_some(ContactRecord {
+                    grain: g as u32,
+                    partner,
+                    point: geom.point,
+                    point_grain: geom.point1,
+                    point_partner: geom.point2,
+                    normal: geom.normal,
+                    force: f,
+                    depth: geom.depth,
+                });
+                Some(r.force)
+            };
+            let was_touched = *touched;
+            let mut now_touched = false;
+            for (w, wall) in walls.iter().enumerate() {
+                // Cheap cull: a centre farther than the bounding radius cannot touch.
+                let height = (shape.center() - wall.plane.point()).dot(wall.plane.normal());
+                if height > shape.bounding_radius() {
+                    if was_touched {
+                        reset(&mut hist[w]);
+                    }
+                    if record {
+                        clear(&mut recs[w]);
+                    }
+                    continue;
+                }
+                let geom = ellipsoid_plane(shape, &wall.plane);
+                let params = &wall_params[grains.material[g] * nm + wall.material];
+                let still = BodyMotion::steady(geom.point2, DVec3::ZERO, DVec3::ZERO);
+                apply(
+                    geom,
+                    still,
+                    params,
+                    &mut hist[w],
+                    Partner::Wall(w as u16),
+                    &mut recs[w],
+                    &mut s,
+                );
+                now_touched |= holds_contact(&hist[w]);
+            }
+            for (b, body) in bodies.iter().enumerate() {
+                let h = &mut hist[walls.len() + b];
+                let reach = shape.bounding_radius() + body_shapes[b].bounding_radius() + skin;
+                if shape.center().distance_squared(body.position) > reach * reach {
+                    if was_touched {
+                        reset(h);
+                    }
+                    if record {
+                        clear(&mut recs[walls.len() + b]);
+                    }
+                    continue;
+                }
+                let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
+                let geom = ellipsoid_ellipsoid(shape, &body_shapes[b], warm, &cfg.solver);
+                let params = &wall_params[grains.material[g] * nm + body.material];
+                let moving = BodyMotion::steady(body.position, body.velocity, DVec3::ZERO);
+                if let Some(on_body) = apply(
+                    geom,
+                    moving,
+                    params,
+                    h,
+                    Partner::Body(b as u16),
+                    &mut recs[walls.len() + b],
+                    &mut s,
+                ) {
+                    body_force[b] = on_body;
+                    s.power += (-on_body).dot(body.velocity);
+                }
+                now_touched |= holds_contact(&hist[walls.len() + b]);
+            }
+            *touched = now_touched;
+            // Gather pair forces in the fixed CSR order.
+            for &e in &adjacency[start[g] as usize..start[g + 1] as usize] {
+                let k = (e & !(1 << 31)) as usize;
+                let r = &results[k];
+                let f = if e & (1 << 31) != 0 {
+                    r.force2
+                } else {
+                    -r.force2
+                };
+                s.force += f;
+                s.torque += torque_about(r.point, me.centre, f);
+                s.contact_force_sum += f.length();
+            }
+            s
+        };
+        // Grains in fixed chunks: each chunk sums its grains in index order as they are done
+        // (energies, the unbalanced-force sums, body forces, and the watchdog's answers of a
+        // serial scan), and the chunks are combined in order below: the same bits for any
+        // thread count, with no second pass over per-grain sums.
+        scratch.loads.resize(n, GrainLoad::default());
+        let totals: Vec<GrainTotals> = scratch
+            .loads
+            .par_chunks_mut(GRAIN_CHUNK)
+            .zip(self.ext_touched.par_chunks_mut(GRAIN_CHUNK))
+            .zip(self.ext_hist.par_chunks_mut(GRAIN_CHUNK * chunk))
+            .zip(scratch.ext_records.par_chunks_mut(GRAIN_CHUNK * chunk))
+            .zip(scratch.body_force.par_chunks_mut(GRAIN_CHUNK * nb))
+            .enumerate()
+            .map(|(c, ((((loads, touched), hist), recs), forces))| {
+                let mut t = GrainTotals::default();
+                for (k, load) in loads.iter_mut().enumerate() {
+                    let g = c * GRAIN_CHUNK + k;
+                    let body_force = &mut forces[k * nb..][..nb];
+                    let s = grain_load(
+                        g,
+                        &mut touched[k],
+                        &mut hist[k * chunk..][..chunk],
+                        &mut recs[k * chunk..][..chunk],
+                        body_force,
+                    );
+                    *load = GrainLoad {
+                        force: s.force,
+                        torque: s.torque,
                     };
-                    for (w, wall) in walls.iter().enumerate() {
-                        // Cheap cull: a centre farther than the bounding radius cannot touch.
-                        let height = (shape.center() - wall.plane.point()).dot(wall.plane.normal());
-                        if height > shape.bounding_radius() {
-                            reset(&mut hist[w]);
-                            if record {
-                                clear(&mut recs[w]);
-                            }
-                            continue;
-                        }
-                        let geom = ellipsoid_plane(shape, &wall.plane);
-                        let params = &wall_params[grains.material[g] * nm + wall.material];
-                        let still = BodyMotion::steady(geom.point2, DVec3::ZERO, DVec3::ZERO);
-                        apply(
-                            geom,
-                            still,
-                            params,
-                            &mut hist[w],
-                            Partner::Wall(w as u16),
-                            &mut recs[w],
-                            &mut s,
-                        );
+                    t.elastic += s.elastic;
+                    t.dissipated += s.dissipated;
+                    t.power += s.power;
+                    for (f, b) in t.body_force.iter_mut().zip(body_force.iter()) {
+                        *f += *b;
                     }
-                    for (b, body) in bodies.iter().enumerate() {
-                        let h = &mut hist[walls.len() + b];
-                        let reach =
-                            shape.bounding_radius() + body_shapes[b].bounding_radius() + skin;
-                        if shape.center().distance_squared(body.position) > reach * reach {
-                            reset(h);
-                            if record {
-                                clear(&mut recs[walls.len() + b]);
-                            }
-                            continue;
-                        }
-                        let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
-                        let geom = ellipsoid_ellipsoid(shape, &body_shapes[b], warm, &cfg.solver);
-                        let params = &wall_params[grains.material[g] * nm + body.material];
-                        let moving = BodyMotion::steady(body.position, body.velocity, DVec3::ZERO);
-                        if let Some(on_body) = apply(
-                            geom,
-                            moving,
-                            params,
-                            h,
-                            Partner::Body(b as u16),
-                            &mut recs[walls.len() + b],
-                            &mut s,
-                        ) {
-                            body_force[b] = on_body;
-                            s.power += (-on_body).dot(body.velocity);
-                        }
+                    let weight = if grains.body[g].flags.gravity {
+                        cfg.gravity * masses[g]
+                    } else {
+                        DVec3::ZERO
+                    };
+                    t.net += (s.force + weight).length();
+                    t.contact += s.contact_force_sum;
+                    if t.non_finite.is_none() && !(s.force.is_finite() && s.torque.is_finite()) {
+                        t.non_finite = Some(g);
                     }
-                    // Gather pair forces in the fixed CSR order.
-                    for &e in &adjacency[start[g] as usize..start[g + 1] as usize] {
-                        let k = (e & !(1 << 31)) as usize;
-                        let r = &results[k];
-                        let (f, t) = if e & (1 << 31) != 0 {
-                            (r.force2, r.torque2)
-                        } else {
-                            (-r.force2, r.torque1)
-                        };
-                        s.force += f;
-                        s.torque += t;
-                        s.contact_force_sum += f.length();
+                    if s.depth_ratio > t.worst.0 {
+                        t.worst = (s.depth_ratio, g);
                     }
-                    s
-                }),
-        );
-        let sums = &scratch.sums;
+                }
+                t
+            })
+            .collect();
+        let loads = &scratch.loads;
         times.grains += clock.lap();
 
         // 5. The pair chunks' sums combined in order; the deepest overlap (ties to the lower
         // index).
-        const CHUNK: usize = 4096;
         let mut pair_total = PairSummary::default();
         for sum in &summaries {
             pair_total.stats.merge(&sum.stats);
@@ -1018,46 +1094,11 @@ impl Simulation {
                 ),
             );
         }
-        // Per-grain totals in fixed chunks, each summed in order and the chunks combined in
-        // order: the same bits for any thread count; with them the watchdog's answers of a serial
-        // scan.
-        let body_force = &scratch.body_force;
-        let totals: Vec<GrainTotals> = sums
-            .par_chunks(CHUNK)
-            .zip(self.grains.body.par_chunks(CHUNK))
-            .zip(body_force.par_chunks(CHUNK * nb))
-            .enumerate()
-            .map(|(c, ((chunk, bodies_of), forces_of))| {
-                let mut t = GrainTotals::default();
-                for (k, (s, b)) in chunk.iter().zip(bodies_of).enumerate() {
-                    t.elastic += s.elastic;
-                    t.dissipated += s.dissipated;
-                    t.power += s.power;
-                    for (f, g) in t.body_force.iter_mut().zip(&forces_of[k * nb..][..nb]) {
-                        *f += *g;
-                    }
-                    let weight = if b.flags.gravity {
-                        cfg.gravity * b.mass
-                    } else {
-                        DVec3::ZERO
-                    };
-                    t.net += (s.force + weight).length();
-                    t.contact += s.contact_force_sum;
-                    if t.non_finite.is_none() && !(s.force.is_finite() && s.torque.is_finite()) {
-                        t.non_finite = Some(c * CHUNK + k);
-                    }
-                    if s.depth_ratio > t.worst.0 {
-                        t.worst = (s.depth_ratio, c * CHUNK + k);
-                    }
-                }
-                t
-            })
-            .collect();
         if let Some(g) = totals.iter().find_map(|t| t.non_finite) {
             return Err(self.unstable(format!(
                 "grain {}: non-finite force {:?}",
                 grains.id[g],
-                sums[g].force.to_array()
+                loads[g].force.to_array()
             )));
         }
         for t in &totals {
@@ -1108,46 +1149,33 @@ impl Simulation {
         // 7. Integrate (first step: shift to the leapfrog half step).
         let gravity = cfg.gravity;
         let alpha = cfg.background_damping;
-        scratch.integrated.clear();
-        scratch
-            .integrated
-            .par_extend(
-                self.grains
-                    .body
-                    .par_iter_mut()
-                    .zip(sums.par_iter())
-                    .map(|(b, s)| {
-                        if first {
-                            b.start_half_step(s.force, s.torque, gravity, dt);
-                        }
-                        let (v0, l0) = (b.velocity, b.angular_momentum_world);
-                        b.step(s.force, s.torque, gravity, dt, alpha);
-                        // Full-step velocity at n = mean of the half steps around it.
-                        let v = 0.5 * (v0 + b.velocity);
-                        let l = 0.5 * (l0 + b.angular_momentum_world);
-                        let w = if b.flags.rotation {
-                            b.inverse_inertia_world() * l
-                        } else {
-                            DVec3::ZERO
-                        };
-                        let kinetic = 0.5 * b.mass * v.length_squared();
-                        let rotational = 0.5 * w.dot(l);
-                        let loss = alpha * dt * (b.mass * v.length_squared() + w.dot(l));
-                        let height = -b.mass * gravity.dot(b.position - b.velocity * dt);
-                        (kinetic, rotational, loss, height)
-                    }),
-            );
-        // Fixed chunks again (see the per-grain totals above).
-        let parts: Vec<[f64; 4]> = scratch
-            .integrated
-            .par_chunks(CHUNK)
-            .map(|chunk| {
+        // Fixed chunks again (see the grain loads above): each chunk integrates its grains and
+        // sums their energies in index order.
+        let parts: Vec<[f64; 4]> = self
+            .grains
+            .body
+            .par_chunks_mut(GRAIN_CHUNK)
+            .zip(loads.par_chunks(GRAIN_CHUNK))
+            .map(|(bodies, loads)| {
                 let mut a = [0.0; 4];
-                for x in chunk {
-                    a[0] += x.0;
-                    a[1] += x.1;
-                    a[2] += x.2;
-                    a[3] += x.3;
+                for (b, s) in bodies.iter_mut().zip(loads) {
+                    if first {
+                        b.start_half_step(s.force, s.torque, gravity, dt);
+                    }
+                    let (v0, l0) = (b.velocity, b.angular_momentum_world);
+                    b.step(s.force, s.torque, gravity, dt, alpha);
+                    // Full-step velocity at n = mean of the half steps around it.
+                    let v = 0.5 * (v0 + b.velocity);
+                    let l = 0.5 * (l0 + b.angular_momentum_world);
+                    let w = if b.flags.rotation {
+                        b.angular_velocity_of(l)
+                    } else {
+                        DVec3::ZERO
+                    };
+                    a[0] += 0.5 * b.mass * v.length_squared();
+                    a[1] += 0.5 * w.dot(l);
+                    a[2] += alpha * dt * (b.mass * v.length_squared() + w.dot(l));
+                    a[3] += -b.mass * gravity.dot(b.position - b.velocity * dt);
                 }
                 a
             })
@@ -1192,6 +1220,12 @@ impl Simulation {
         self.verlet = verlet;
         self.pair_hist = pair_hist;
         self.ext_hist = ext_hist;
+        let chunk = (self.walls.len() + self.bodies.len()).max(1);
+        self.ext_touched = self
+            .ext_hist
+            .chunks(chunk)
+            .map(|c| c.iter().any(holds_contact))
+            .collect();
         self.build_adjacency();
         Ok(())
     }

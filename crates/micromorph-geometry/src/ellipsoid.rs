@@ -135,6 +135,12 @@ impl Ellipsoid {
     }
 
     fn update_matrices(&mut self) {
+        if self.is_sphere() {
+            // M = a² I exactly, whatever the orientation.
+            let a2 = self.semi_axes.x * self.semi_axes.x;
+            self.shape = [a2, 0.0, 0.0, a2, 0.0, a2];
+            return;
+        }
         let r = DMat3::from_quat(self.orientation);
         let a2 = self.semi_axes * self.semi_axes;
         // M = R diag(a²) Rᵀ, built column by column and symmetrised exactly.

@@ -2,7 +2,7 @@
 
 use glam::{DMat3, DQuat, DVec3};
 
-use crate::rotation::free_rotor;
+use crate::rotation::{free_rotor, rotate_world};
 
 /// Per-body switches for what a scene does not need.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -98,7 +98,23 @@ impl RigidBody {
         if !self.flags.rotation {
             return DVec3::ZERO;
         }
-        self.inverse_inertia_world() * (self.angular_momentum_world + self.torque * (0.5 * dt))
+        self.angular_velocity_of(self.angular_momentum_world + self.torque * (0.5 * dt))
+    }
+
+    /// True when the three principal moments are equal (a sphere): every axis is principal,
+    /// so the world inertia is the scalar `I` whatever the orientation.
+    pub fn is_isotropic(&self) -> bool {
+        self.inertia.x == self.inertia.y && self.inertia.y == self.inertia.z
+    }
+
+    /// The world angular velocity `I⁻¹(q) L` (rad/s) of a world angular momentum `l`
+    /// (kg m²/s) at the current orientation; `L / I` exactly for an isotropic body.
+    pub fn angular_velocity_of(&self, l: DVec3) -> DVec3 {
+        if self.is_isotropic() {
+            l / self.inertia.x
+        } else {
+            self.inverse_inertia_world() * l
+        }
     }
 
     /// World inverse inertia tensor `R I⁻¹ Rᵀ` at the current orientation (1/(kg m²)).
@@ -152,7 +168,7 @@ impl RigidBody {
         self.torque = torque;
         if self.flags.rotation {
             self.angular_momentum_world -= torque * (0.5 * dt);
-            self.angular_velocity = self.inverse_inertia_world() * self.angular_momentum_world;
+            self.angular_velocity = self.angular_velocity_of(self.angular_momentum_world);
         }
     }
 
@@ -169,12 +185,19 @@ impl RigidBody {
         self.position += self.velocity * dt;
         if self.flags.rotation {
             self.angular_momentum_world = self.angular_momentum_world * f1 + torque * (dt * f2);
-            let mut l_body = self.orientation.inverse() * self.angular_momentum_world;
-            self.angular_velocity =
-                free_rotor(&mut self.orientation, &mut l_body, self.inertia, dt);
-            // The free rotor conserves the world angular momentum; recompute it from the body
-            // frame so orientation and momentum stay consistent to round-off.
-            self.angular_momentum_world = self.orientation * l_body;
+            if self.is_isotropic() {
+                // A sphere: ω = L/I is constant over the free flight and the world L is
+                // unchanged, so one exact rotation in the world frame, no body-frame round trip.
+                self.angular_velocity = self.angular_momentum_world / self.inertia.x;
+                self.orientation = rotate_world(self.orientation, self.angular_velocity * dt);
+            } else {
+                let mut l_body = self.orientation.inverse() * self.angular_momentum_world;
+                self.angular_velocity =
+                    free_rotor(&mut self.orientation, &mut l_body, self.inertia, dt);
+                // The free rotor conserves the world angular momentum; recompute it from the
+                // body frame so orientation and momentum stay consistent to round-off.
+                self.angular_momentum_world = self.orientation * l_body;
+            }
         }
     }
 }
@@ -209,6 +232,44 @@ impl Kinematic {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_free_sphere_turns_at_constant_spin_and_matches_the_general_rotor() {
+        // A sphere spinning freely: ω = L/I stays constant, so after N steps the orientation is
+        // the closed-form rotation by ω t. The same body with the moments 1e-9 apart takes the
+        // general splitting rotor, which must agree to that order.
+        let dt = 1e-4;
+        let q0 = DQuat::from_axis_angle(DVec3::new(1.0, 2.0, -0.5).normalize(), 0.7);
+        let flags = BodyFlags {
+            rotation: true,
+            gravity: false,
+        };
+        let mut sphere = RigidBody::new(DVec3::ZERO, q0, 1.0, DVec3::splat(0.4), flags);
+        let omega = DVec3::new(3.0, -1.0, 2.0);
+        sphere.set_angular_velocity(omega);
+        let mut nearly = RigidBody::new(
+            DVec3::ZERO,
+            q0,
+            1.0,
+            DVec3::new(0.4, 0.4 * (1.0 + 1e-9), 0.4 * (1.0 - 1e-9)),
+            flags,
+        );
+        nearly.set_angular_velocity(omega);
+        assert!(sphere.is_isotropic() && !nearly.is_isotropic());
+        let l0 = sphere.angular_momentum_world;
+        let steps = 1000;
+        for _ in 0..steps {
+            sphere.step(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, dt, 0.0);
+            nearly.step(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, dt, 0.0);
+        }
+        let t = steps as f64 * dt;
+        let exact = DQuat::from_axis_angle(omega.normalize(), omega.length() * t) * q0;
+        assert!(sphere.orientation.dot(exact).abs() > 1.0 - 1e-13);
+        assert!(sphere.orientation.dot(nearly.orientation).abs() > 1.0 - 1e-12);
+        assert_eq!(sphere.angular_momentum_world, l0);
+        assert!((sphere.angular_velocity - omega).length() < 1e-14 * omega.length());
+        assert!((sphere.angular_velocity_now(dt) - omega).length() < 1e-14 * omega.length());
+    }
 
     #[test]
     fn alpha_two_over_dt_removes_velocity_memory_and_zero_leaves_the_plain_scheme() {

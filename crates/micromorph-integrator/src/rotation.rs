@@ -44,6 +44,19 @@ fn sub_rotation(q: &mut DQuat, l: &mut DVec3, inv_inertia: DVec3, axis: usize, h
     *q *= DQuat::from_xyzw(v[0], v[1], v[2], c);
 }
 
+/// Turns the orientation `q` (body to world) by the world rotation vector `phi` (rad: axis times
+/// angle), renormalised.
+#[inline]
+pub fn rotate_world(q: DQuat, phi: DVec3) -> DQuat {
+    let angle = phi.length();
+    if angle == 0.0 {
+        return q;
+    }
+    let (s, c) = half_angle_sin_cos(0.5 * angle);
+    let v = phi * (s / angle);
+    (DQuat::from_xyzw(v.x, v.y, v.z, c) * q).normalize()
+}
+
 /// Advances a free rotor by `h` (s): orientation `q` (body to world, renormalised on return) and
 /// body-frame angular momentum `l_body` (kg m²/s), principal moments `inertia` (kg m²).
 /// Returns the world angular velocity at the middle of the step (rad/s), taken at the centre of
