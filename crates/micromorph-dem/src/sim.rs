@@ -11,6 +11,7 @@ use micromorph_geometry::{
 };
 use micromorph_integrator::RigidBody;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::config::{DemError, EngineConfig, KinematicBody, Wall};
 use crate::energy::{EnergyLedger, SolverStats};
@@ -660,18 +661,6 @@ impl Simulation {
             }
         }
         // 2. Shapes of this step.
-        // In parallel; the lowest failing index is reported, as a serial scan would.
-        if let Some(k) = self
-            .grains
-            .body
-            .par_iter()
-            .position_first(|b| Ellipsoid::check_pose(b.position, b.orientation).is_err())
-        {
-            let b = &self.grains.body[k];
-            if let Err(e) = Ellipsoid::check_pose(b.position, b.orientation) {
-                return Err(self.unstable(format!("grain {}: {e}", self.grains.id[k])));
-            }
-        }
         scratch.positions.clear();
         scratch
             .positions
@@ -692,15 +681,41 @@ impl Simulation {
                 .par_extend(self.grains.body.par_iter().map(|b| b.position));
             rebuild = self.verlet.needs_rebuild(&scratch.positions);
         }
+        // In parallel. A grain that cannot be a shape (a non-finite pose) stops the step before
+        // anything else reads it, and the lowest such index is reported, as a serial scan would.
         let placeholder = Ellipsoid::sphere(DVec3::ZERO, 1.0).expect("unit sphere");
+        let invalid = AtomicBool::new(false);
         scratch.shapes.clear();
-        scratch.shapes.par_extend(
-            self.grains
+        scratch
+            .shapes
+            .par_extend(
+                self.grains
+                    .body
+                    .par_iter()
+                    .zip(&self.grains.semi_axes)
+                    .map(|(b, a)| {
+                        Ellipsoid::new(b.position, b.orientation, *a).unwrap_or_else(|_| {
+                            invalid.store(true, Ordering::Relaxed);
+                            placeholder
+                        })
+                    }),
+            );
+        if invalid.load(Ordering::Relaxed) {
+            let grains = &self.grains;
+            let failure = grains
                 .body
-                .par_iter()
-                .zip(&self.grains.semi_axes)
-                .map(|(b, a)| Ellipsoid::new(b.position, b.orientation, *a).unwrap_or(placeholder)),
-        );
+                .iter()
+                .zip(&grains.semi_axes)
+                .enumerate()
+                .find_map(|(k, (b, a))| {
+                    Ellipsoid::new(b.position, b.orientation, *a)
+                        .err()
+                        .map(|e| (k, e))
+                });
+            if let Some((k, e)) = failure {
+                return Err(self.unstable(format!("grain {}: {e}", grains.id[k])));
+            }
+        }
         let shapes = &scratch.shapes;
         times.shapes += clock.lap();
         if rebuild {

@@ -409,6 +409,37 @@ fn watchdog_stops_an_explosion_with_a_diagnosis() {
 }
 
 #[test]
+fn a_non_finite_pose_stops_the_step_naming_the_grain() {
+    // State corrupted from outside (a user's edit, a bad restart): the step refuses it before
+    // any force is computed, names the lowest bad grain, and leaves the rest untouched.
+    let mut sim = bed(50, 0.02, config(1e-6, 1e8, 0.3, 0.0), 3);
+    run(&mut sim, 5);
+    let before = sim.grains.clone();
+    let (k, later) = (17, 31);
+    sim.grains.body[k].position.y = f64::NAN;
+    sim.grains.body[later].orientation = DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+    let msg = sim
+        .step()
+        .expect_err("a NaN centre must stop the step")
+        .to_string();
+    let id = sim.grains.id[k];
+    assert!(msg.contains(&format!("grain {id}:")), "{msg}");
+    assert!(msg.contains("center"), "{msg}");
+    assert_eq!(sim.step, 5);
+    for g in (0..50).filter(|&g| g != k && g != later) {
+        assert_eq!(sim.grains.body[g], before.body[g]);
+    }
+    // With the centre repaired, the zero quaternion of the later grain is the one named.
+    sim.grains.body[k].position = before.body[k].position;
+    let msg = sim
+        .step()
+        .expect_err("a zero quaternion must stop the step")
+        .to_string();
+    let id = sim.grains.id[later];
+    assert!(msg.contains(&format!("grain {id}:")), "{msg}");
+}
+
+#[test]
 fn friction_per_material_pair_overrides_the_defaults() {
     // A grain sliding on the floor: decelerates with the default wall friction, keeps its
     // speed when the (grain material, wall material) pair is made frictionless.
