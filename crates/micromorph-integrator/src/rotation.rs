@@ -39,9 +39,30 @@ fn sub_rotation(q: &mut DQuat, l: &mut DVec3, inv_inertia: DVec3, axis: usize, h
     l[i] = cf * li + sf * lj;
     l[j] = -sf * li + cf * lj;
     // q ← q ⊗ exp(φ/2 e_axis).
-    let mut v = [0.0; 3];
-    v[axis] = s;
-    *q *= DQuat::from_xyzw(v[0], v[1], v[2], c);
+    *q = mul_axis(*q, axis, s, c);
+}
+
+/// `q ⊗ (c + s e_axis)`: the quaternion product with the two zero components of the factor
+/// left out, term for term as the full product adds them (the same bits, up to the sign of
+/// an exact zero), at half the multiplications.
+#[inline(always)]
+fn mul_axis(q: DQuat, axis: usize, s: f64, c: f64) -> DQuat {
+    let (x, y, z, w) = (q.x, q.y, q.z, q.w);
+    match axis {
+        0 => DQuat::from_xyzw(
+            w * s + x * c,
+            y * c + z * s,
+            -(y * s) + z * c,
+            w * c - x * s,
+        ),
+        1 => DQuat::from_xyzw(x * c - z * s, w * s + y * c, x * s + z * c, w * c - y * s),
+        _ => DQuat::from_xyzw(
+            x * c + y * s,
+            -(x * s) + y * c,
+            w * s + z * c,
+            w * c - z * s,
+        ),
+    }
 }
 
 /// Turns the orientation `q` (body to world) by the world rotation vector `phi` (rad: axis times
@@ -89,6 +110,20 @@ pub fn free_rotor(q: &mut DQuat, l_body: &mut DVec3, inertia: DVec3, h: f64) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn axis_product_equals_the_full_product() {
+        let mut q = DQuat::from_xyzw(0.3, -0.5, 0.7, 0.2).normalize();
+        for k in 0..300 {
+            let axis = k % 3;
+            let (s, c) = (0.1 + 1e-3 * k as f64).sin_cos();
+            let mut v = [0.0; 3];
+            v[axis] = s;
+            let full = q * DQuat::from_xyzw(v[0], v[1], v[2], c);
+            assert_eq!(mul_axis(q, axis, s, c), full, "axis {axis}, step {k}");
+            q = full;
+        }
+    }
 
     #[test]
     fn series_matches_the_library_below_the_switch() {
