@@ -4,14 +4,19 @@
 //!   workspace tests, each criterion bench once (`--test`), and the contact-kernel fuzz.
 //! * `cargo xtask fuzz-geometry [--pairs N] [--seed S]` — random contact pairs with aspect ratios
 //!   up to 20:1: no panic, no NaN; prints non-convergence rates and iteration distributions.
-//! * `cargo xtask bench [--scene spheres|ellipsoids] [--n N] [--threads T] [--steps S]` —
-//!   whole-engine throughput in release mode (`benches/src/bin/throughput.rs`), one
-//!   `bench scene=… n=… threads=… particle_steps_per_s=…` line per scene.
+//! * `cargo xtask bench [--scene spheres|ellipsoids] [--n N] [--threads T] [--steps S]
+//!   [--settled] [--no-peer]` — whole-engine throughput in release mode
+//!   (`benches/src/bin/throughput.rs`), one `bench scene=… n=… threads=… particle_steps_per_s=…`
+//!   line per scene and a markdown table. A complete set (no selection; or `--settled [--n N]`)
+//!   writes its table into docs/performance.md; with liggghts installed, a complete lattice run
+//!   ends with the peer comparison below.
 //! * `cargo xtask bench --peer [--n 5000|20000] [--steps S] [--repeats R]` — micromorph and
-//!   LIGGGHTS on the same settled sphere bed, one core each, interleaved (`peer.rs`).
+//!   LIGGGHTS on the same settled sphere bed, one core each, interleaved (`peer.rs`); the result
+//!   goes into docs/performance.md.
 //! * `cargo xtask accuracy [--dt]` — the contact kernel's tolerance and iteration-cap sweep
 //!   against the double-double reference (`benches/src/bin/accuracy.rs`), or the time-step sweep
-//!   on the cavity quick preset (`benches/src/bin/dt_sweep.rs`), as markdown tables.
+//!   on the cavity quick preset (`benches/src/bin/dt_sweep.rs`); the tables go into
+//!   docs/accuracy.md (sections between `<!-- begin generated: … -->` markers, `docs.rs`).
 //! * `cargo xtask run-scenario pile|cavity [--preset quick|paper] [--out DIR] [-- ARGS…]` —
 //!   builds the driver in release mode and runs `configs/<scenario>[-quick].toml` into
 //!   `runs/<scenario>-<preset>/` (deposited beds cached in `target/beds/`).
@@ -21,6 +26,7 @@ use std::process::Command;
 use anyhow::{Context, bail};
 use clap::{Parser, Subcommand};
 
+mod docs;
 mod fuzz_geometry;
 mod peer;
 
@@ -38,8 +44,8 @@ enum Task {
     /// Whole-engine throughput (particle-steps per second) on dense beds, release build.
     Bench {
         /// Arguments passed on: --scene spheres|ellipsoids, --n N, --threads T, --steps S,
-        /// --settled, --records; or --peer [--n N] [--steps S] [--repeats R] for the side-by-side
-        /// run against LIGGGHTS.
+        /// --settled, --records, --no-peer; or --peer [--n N] [--steps S] [--repeats R] for the
+        /// side-by-side run against LIGGGHTS.
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
     },
@@ -79,8 +85,18 @@ fn main() -> anyhow::Result<()> {
     match Cli::parse().task {
         Task::Ci => ci(),
         Task::Accuracy { dt } => {
-            let bin = if dt { "dt_sweep" } else { "accuracy" };
-            cargo(&["run", "--release", "-p", "benches", "--bin", bin])
+            let (bin, section) = if dt {
+                ("dt_sweep", "accuracy-dt")
+            } else {
+                ("accuracy", "accuracy-kernel")
+            };
+            let out = docs::cargo_tee(&["run", "--release", "-p", "benches", "--bin", bin])?;
+            let content = format!("Measured {}:\n\n{}", docs::stamp(), docs::markdown_of(&out));
+            docs::write_section(
+                &workspace_root()?.join("docs/accuracy.md"),
+                section,
+                &content,
+            )
         }
         Task::Bench { args } if args.iter().any(|a| a == "--peer") => {
             let get = |key: &str, default: usize| -> anyhow::Result<usize> {
@@ -100,6 +116,16 @@ fn main() -> anyhow::Result<()> {
             peer::run(&workspace_root()?, &opts)
         }
         Task::Bench { args } => {
+            let no_peer = args.iter().any(|a| a == "--no-peer");
+            let args: Vec<String> = args.into_iter().filter(|a| a != "--no-peer").collect();
+            let settled = args.iter().any(|a| a == "--settled");
+            // Only a complete set of scenes replaces the table in the docs: the lattice beds with
+            // no selection, or the settled beds of one size.
+            let selects = |a: &String| {
+                ["--scene", "--threads", "--steps", "--records"].contains(&a.as_str())
+                    || (!settled && a == "--n")
+            };
+            let complete = !args.iter().any(selects);
             let mut all = vec![
                 "run",
                 "--release",
@@ -110,14 +136,43 @@ fn main() -> anyhow::Result<()> {
                 "--",
             ];
             all.extend(args.iter().map(String::as_str));
-            cargo(&all)?;
+            let out = docs::cargo_tee(&all)?;
+            let root = workspace_root()?;
+            if complete {
+                let content = format!(
+                    "Measured {}, {} steps per scene (`cargo xtask bench{}`):\n\n{}",
+                    docs::stamp(),
+                    args.iter()
+                        .position(|a| a == "--steps")
+                        .and_then(|i| args.get(i + 1))
+                        .map_or("200", String::as_str),
+                    if settled {
+                        format!(" {}", args.join(" "))
+                    } else {
+                        String::new()
+                    },
+                    docs::markdown_of(&out)
+                );
+                let section = if settled { "bench-settled" } else { "bench" };
+                docs::write_section(&root.join("docs/performance.md"), section, &content)?;
+            }
             let peer_installed = Command::new("sh")
                 .args(["-c", "command -v liggghts"])
                 .output()
                 .is_ok_and(|o| o.status.success());
-            if peer_installed {
+            if peer_installed && complete && !settled && !no_peer {
+                eprintln!(
+                    "xtask: liggghts is installed: the peer comparison follows (--no-peer skips it)"
+                );
+                let opts = peer::PeerOptions {
+                    n: 20_000,
+                    steps: 2000,
+                    repeats: 3,
+                };
+                peer::run(&root, &opts)?;
+            } else if !peer_installed {
                 println!(
-                    "liggghts is installed: `cargo xtask bench --peer` times both codes on its settled bed"
+                    "the peer DEM (liggghts) is not installed: `cargo xtask bench --peer` installs it and times both codes on its settled bed"
                 );
             }
             Ok(())

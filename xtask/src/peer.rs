@@ -108,11 +108,36 @@ pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
         );
         theirs.push(t);
     }
-    let (m, t) = (median(mine), median(theirs));
+    let (m, t) = (median(mine.clone()), median(theirs.clone()));
+    let runs = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:.3e}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let content = format!(
+        "Measured {}, {} grains, {} timed steps, {} interleaved repeats, one core each:\n\n\
+         | code | runs (particle-steps/s) | median |\n|---|---|---|\n\
+         | micromorph | {} | {:.3e} |\n| LIGGGHTS | {} | {:.3e} |\n\n\
+         - micromorph / LIGGGHTS, ratio of the medians: **{:.3}×**\n",
+        crate::docs::stamp(),
+        opts.n,
+        opts.steps,
+        opts.repeats,
+        runs(&mine),
+        m,
+        runs(&theirs),
+        t,
+        m / t
+    );
     println!(
         "peer scene=spheres n={} threads=1 micromorph={m:.4e} liggghts={t:.4e} ratio={:.3}",
         opts.n,
         m / t
     );
-    Ok(())
+    crate::docs::write_section(
+        &root.join("docs/performance.md"),
+        &format!("bench-peer-{}", opts.n),
+        &content,
+    )
 }

@@ -168,12 +168,14 @@ fn peer_bed(path: &str) -> Simulation {
 }
 
 /// The share of each phase of the step over the timed steps (`before` and `after` bracket them),
-/// and the narrow phase's time per candidate pair (ns), as ` phase_<name>=<share>` fields.
+/// and the narrow phase's time per candidate pair and per grain–grain contact (ns), as
+/// ` phase_<name>=<share>` fields.
 fn phase_fields(
     before: PhaseTimes,
     after: PhaseTimes,
     candidate_pairs: f64,
-) -> (String, [f64; 6], f64) {
+    contacts: f64,
+) -> (String, [f64; 6], [f64; 2]) {
     let (b, a) = (before.phases(), after.phases());
     let total = after.total() - before.total();
     let mut out = String::new();
@@ -182,8 +184,12 @@ fn phase_fields(
         shares[k] = (t1 - t0) / total;
         out += &format!(" phase_{name}={:.3}", shares[k]);
     }
-    let ns = (after.narrow - before.narrow) * 1e9 / candidate_pairs;
-    out += &format!(" narrow_ns_per_pair={ns:.1}");
+    let narrow = (after.narrow - before.narrow) * 1e9;
+    let ns = [narrow / candidate_pairs, narrow / contacts];
+    out += &format!(
+        " narrow_ns_per_pair={:.1} narrow_ns_per_contact={:.1}",
+        ns[0], ns[1]
+    );
     (out, shares, ns)
 }
 
@@ -197,8 +203,8 @@ struct Timed {
     phases: String,
     /// Share of each phase, in [`PhaseTimes::phases`] order.
     shares: [f64; 6],
-    /// Narrow-phase wall time per candidate pair (ns).
-    narrow_ns: f64,
+    /// Narrow-phase wall time per candidate pair and per grain–grain contact (ns).
+    narrow_ns: [f64; 2],
 }
 
 /// `warmup` untimed steps, then `steps` timed ones with contact records on one step in 100 (as
@@ -217,7 +223,18 @@ fn timed(sim: &mut Simulation, warmup: usize, steps: usize, all_records: bool) -
     }
     let secs = start.elapsed().as_secs_f64();
     let solves = (sim.stats.solves - solves0) as f64;
-    let (phases, shares, narrow_ns) = phase_fields(times0, sim.phase_times(), solves);
+    // Grain–grain contacts of the last (recorded) step, taken for every timed step.
+    let contacts = sim
+        .contacts()
+        .iter()
+        .filter(|c| matches!(c.partner, micromorph_dem::Partner::Grain(_)))
+        .count();
+    let (phases, shares, narrow_ns) = phase_fields(
+        times0,
+        sim.phase_times(),
+        solves,
+        (contacts * steps).max(1) as f64,
+    );
     Timed {
         rate: (n * steps) as f64 / secs,
         candidates: solves / (steps * n) as f64,
@@ -235,10 +252,28 @@ fn main() {
             .and_then(|i| args.get(i + 1))
             .cloned()
     };
+    let usage = "allowed: --scene spheres|ellipsoids, --n N, --threads T, --steps S, --settled, --records, --peer-bed FILE";
+    let mut k = 1;
+    while k < args.len() {
+        match args[k].as_str() {
+            "--settled" | "--records" => k += 1,
+            "--scene" | "--n" | "--threads" | "--steps" | "--peer-bed" if k + 1 < args.len() => {
+                k += 2;
+            }
+            other => {
+                eprintln!("throughput: argument `{other}` not understood ({usage})");
+                std::process::exit(2);
+            }
+        }
+    }
     let scenes: Vec<&str> = match get("--scene").as_deref() {
         Some("spheres") => vec!["spheres"],
         Some("ellipsoids") => vec!["ellipsoids"],
-        _ => vec!["spheres", "ellipsoids"],
+        None => vec!["spheres", "ellipsoids"],
+        Some(other) => {
+            eprintln!("throughput: --scene {other}: {usage}");
+            std::process::exit(2);
+        }
     };
     let sizes: Vec<usize> = get("--n")
         .map(|s| vec![s.parse().expect("--n N")])
@@ -286,8 +321,8 @@ fn main() {
     let all_records = args.iter().any(|a| a == "--records");
     // The table of docs/performance.md, printed at the end.
     let mut table = vec![
-        "| scene | N | threads | particle-steps/s | per core | contacts / grain | candidates / grain | narrow ns / pair | shapes | broadphase | narrow | grains | reduce | integrate |".to_string(),
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|".to_string(),
+        "| scene | N | threads | particle-steps/s | per core | contacts / grain | candidates / grain | narrow ns / pair | narrow ns / contact | shapes | broadphase | narrow | grains | reduce | integrate |".to_string(),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|".to_string(),
     ];
     for name in &scenes {
         for &n in &sizes {
@@ -320,11 +355,12 @@ fn main() {
                 );
                 let shares: Vec<String> = run.shares.iter().map(|x| format!("{x:.2}")).collect();
                 table.push(format!(
-                    "| {name} | {n} | {t} | {:.3e} | {:.3e} | {contacts:.2} | {:.2} | {:.1} | {} |",
+                    "| {name} | {n} | {t} | {:.3e} | {:.3e} | {contacts:.2} | {:.2} | {:.1} | {:.1} | {} |",
                     run.rate,
                     run.rate / t as f64,
                     run.candidates,
-                    run.narrow_ns,
+                    run.narrow_ns[0],
+                    run.narrow_ns[1],
                     shares.join(" | ")
                 ));
             }
