@@ -129,6 +129,8 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|---|");
     for (tol, cap) in [
+        (1e-2, 50),
+        (1e-3, 50),
         (1e-4, 50),
         (1e-6, 50),
         (1e-8, 50),
@@ -184,18 +186,25 @@ fn main() {
         }
     }
     let (sextic_ns, sextic_depth, sextic_normal) = sextic_row(&set);
-    // The fastest converged common-normal setting at equal or better depth error.
-    if let Some(&(tol, cap, warm, cold, [dmax, _], _)) = rows
-        .iter()
-        .filter(|r| r.4[0].max(r.4[1]) <= sextic_depth)
-        .min_by(|a, b| a.2.total_cmp(&b.2))
-    {
-        println!();
-        println!(
-            "sextic/common-normal at equal or better depth error (tolerance {tol:e}, cap {cap}, depth error {dmax:.1e} ℓ): {:.1}x warm, {:.1}x cold",
-            sextic_ns / warm,
-            sextic_ns / cold
-        );
+    // The fastest converged common-normal setting at equal or better depth error (warm and cold
+    // solves each, each against its own depth error).
+    println!();
+    for (k, kind) in ["warm", "cold"].into_iter().enumerate() {
+        let ns = |r: &Row| if k == 0 { r.2 } else { r.3 };
+        if let Some(r) = rows
+            .iter()
+            .filter(|r| r.4[k] <= sextic_depth)
+            .min_by(|a, b| ns(a).total_cmp(&ns(b)))
+        {
+            println!(
+                "- sextic / common normal at equal or better depth error, {kind}: **{:.1}×** ({:.0} against {sextic_ns:.0} ns; tolerance {:e} rad, cap {}, depth error {:.1e} ℓ against the sextic's {sextic_depth:.1e})",
+                sextic_ns / ns(r),
+                ns(r),
+                r.0,
+                r.1,
+                r.4[k]
+            );
+        }
     }
     // The plots of docs/accuracy.md: time per contact against the largest error.
     let sweep = |cold: bool, error: fn(&Row) -> [f64; 2]| {

@@ -116,14 +116,24 @@ impl VerletList {
 
     /// True when the body count changed or some body moved more than `skin/2` since the build.
     pub fn needs_rebuild(&self, positions: &[DVec3]) -> bool {
-        if positions.len() != self.reference.len() || self.builds == 0 {
-            return true;
-        }
-        let limit = 0.25 * self.skin * self.skin;
-        positions
-            .iter()
-            .zip(&self.reference)
-            .any(|(x, r)| x.distance_squared(*r) > limit)
+        self.stale(positions.len())
+            || positions
+                .iter()
+                .zip(&self.reference)
+                .any(|(x, r)| self.moved_beyond_skin(*x, *r))
+    }
+
+    /// True when a build is due whatever the positions: none yet, or `n` bodies where the last
+    /// build had another count.
+    pub fn stale(&self, n: usize) -> bool {
+        n != self.reference.len() || self.builds == 0
+    }
+
+    /// True when a body now at `x` has moved more than `skin/2` from `reference`, its position at
+    /// the last build (m). With [`stale`](Self::stale), the parts of
+    /// [`needs_rebuild`](Self::needs_rebuild) for a caller that scans in parallel.
+    pub fn moved_beyond_skin(&self, x: DVec3, reference: DVec3) -> bool {
+        x.distance_squared(reference) > 0.25 * self.skin * self.skin
     }
 
     /// Largest displacement since the last build (m).

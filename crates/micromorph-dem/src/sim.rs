@@ -185,6 +185,8 @@ struct Scratch {
     positions: Vec<DVec3>,
     motions: Vec<BodyMotion>,
     masses: Vec<f64>,
+    /// Gravity flag of each grain, packed apart for the unbalanced-force sums.
+    gravity_on: Vec<bool>,
     results: Vec<PairForce>,
     pair_records: Vec<Option<ContactRecord>>,
     loads: Vec<GrainLoad>,
@@ -661,12 +663,16 @@ impl Simulation {
             }
         }
         // 2. Shapes of this step.
-        scratch.positions.clear();
-        scratch
-            .positions
-            .par_extend(self.grains.body.par_iter().map(|b| b.position));
+        let rebuild_due = |grains: &Grains, verlet: &VerletList| {
+            verlet.stale(grains.len())
+                || grains
+                    .body
+                    .par_iter()
+                    .zip(verlet.reference_positions())
+                    .any(|(b, r)| verlet.moved_beyond_skin(b.position, *r))
+        };
         // Reorder for locality only just before a rebuild, so the pair list is rebuilt anyway.
-        let mut rebuild = self.verlet.needs_rebuild(&scratch.positions);
+        let mut rebuild = rebuild_due(&self.grains, &self.verlet);
         if rebuild
             && self.config.reorder_every > 0
             && self
@@ -675,11 +681,7 @@ impl Simulation {
                 .is_multiple_of(self.config.reorder_every)
         {
             self.reorder_by_cell();
-            scratch.positions.clear();
-            scratch
-                .positions
-                .par_extend(self.grains.body.par_iter().map(|b| b.position));
-            rebuild = self.verlet.needs_rebuild(&scratch.positions);
+            rebuild = rebuild_due(&self.grains, &self.verlet);
         }
         // In parallel. A grain that cannot be a shape (a non-finite pose) stops the step before
         // anything else reads it, and the lowest such index is reported, as a serial scan would.
@@ -719,7 +721,9 @@ impl Simulation {
         let shapes = &scratch.shapes;
         times.shapes += clock.lap();
         if rebuild {
-            let positions = std::mem::take(&mut scratch.positions);
+            let mut positions = std::mem::take(&mut scratch.positions);
+            positions.clear();
+            positions.par_extend(self.grains.body.par_iter().map(|b| b.position));
             self.rebuild(&positions);
             scratch.positions = positions;
         }
@@ -741,11 +745,12 @@ impl Simulation {
         let motions = &scratch.motions;
         // Masses packed apart: the pair loop would otherwise touch a whole rigid body's cache
         // line for one number.
-        scratch.masses.clear();
-        scratch
-            .masses
-            .par_extend(grains.body.par_iter().map(|b| b.mass));
-        let masses = &scratch.masses;
+        grains
+            .body
+            .par_iter()
+            .map(|b| (b.mass, b.flags.gravity))
+            .unzip_into_vecs(&mut scratch.masses, &mut scratch.gravity_on);
+        let (masses, gravity_on) = (&scratch.masses, &scratch.gravity_on);
         let nm = cfg.materials.len();
         let grain_params: Vec<PairParameters> = (0..nm * nm)
             .map(|k| self.pair_parameters(k / nm, k % nm, cfg.friction))
@@ -1027,7 +1032,8 @@ impl Simulation {
                     -r.force2
                 };
                 s.force += f;
-                s.torque += torque_about(r.point, me.centre, f);
+                // The shape's centre is the motion's, and interior grains read no motion here.
+                s.torque += torque_about(r.point, shape.center(), f);
                 s.contact_force_sum += f.length();
             }
             s
@@ -1067,7 +1073,7 @@ impl Simulation {
                     for (f, b) in t.body_force.iter_mut().zip(body_force.iter()) {
                         *f += *b;
                     }
-                    let weight = if grains.body[g].flags.gravity {
+                    let weight = if gravity_on[g] {
                         cfg.gravity * masses[g]
                     } else {
                         DVec3::ZERO
