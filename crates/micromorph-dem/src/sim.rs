@@ -685,23 +685,38 @@ impl Simulation {
         }
         // In parallel. A grain that cannot be a shape (a non-finite pose) stops the step before
         // anything else reads it, and the lowest such index is reported, as a serial scan would.
+        // One pass over the bodies writes everything the pair and grain loops read of them: the
+        // shape, the motion, and the mass and gravity flag packed apart (the pair loop would
+        // otherwise touch a whole rigid body's cache line for one number).
         let placeholder = Ellipsoid::sphere(DVec3::ZERO, 1.0).expect("unit sphere");
         let invalid = AtomicBool::new(false);
-        scratch.shapes.clear();
-        scratch
-            .shapes
-            .par_extend(
-                self.grains
-                    .body
-                    .par_iter()
-                    .zip(&self.grains.semi_axes)
-                    .map(|(b, a)| {
-                        Ellipsoid::new(b.position, b.orientation, *a).unwrap_or_else(|_| {
-                            invalid.store(true, Ordering::Relaxed);
-                            placeholder
-                        })
-                    }),
-            );
+        scratch.shapes.resize(n, placeholder);
+        scratch.motions.resize(n, BodyMotion::default());
+        scratch.masses.resize(n, 0.0);
+        scratch.gravity_on.resize(n, false);
+        self.grains
+            .body
+            .par_iter()
+            .zip(&self.grains.semi_axes)
+            .zip(scratch.shapes.par_iter_mut())
+            .zip(scratch.motions.par_iter_mut())
+            .zip(scratch.masses.par_iter_mut())
+            .zip(scratch.gravity_on.par_iter_mut())
+            .for_each(|(((((b, a), shape), motion), mass), gravity)| {
+                *shape = Ellipsoid::new(b.position, b.orientation, *a).unwrap_or_else(|_| {
+                    invalid.store(true, Ordering::Relaxed);
+                    placeholder
+                });
+                *motion = BodyMotion {
+                    centre: b.position,
+                    velocity_half: b.velocity,
+                    angular_velocity_half: b.angular_velocity,
+                    velocity: b.velocity_now(dt),
+                    angular_velocity: b.angular_velocity_now(dt),
+                };
+                *mass = b.mass;
+                *gravity = b.flags.gravity;
+            });
         if invalid.load(Ordering::Relaxed) {
             let grains = &self.grains;
             let failure = grains
@@ -732,24 +747,7 @@ impl Simulation {
         // 3. Narrow phase over candidate pairs, each with its own history slot.
         let cfg = &self.config;
         let grains = &self.grains;
-        scratch.motions.clear();
-        scratch
-            .motions
-            .par_extend(grains.body.par_iter().map(|b| BodyMotion {
-                centre: b.position,
-                velocity_half: b.velocity,
-                angular_velocity_half: b.angular_velocity,
-                velocity: b.velocity_now(dt),
-                angular_velocity: b.angular_velocity_now(dt),
-            }));
         let motions = &scratch.motions;
-        // Masses packed apart: the pair loop would otherwise touch a whole rigid body's cache
-        // line for one number.
-        grains
-            .body
-            .par_iter()
-            .map(|b| (b.mass, b.flags.gravity))
-            .unzip_into_vecs(&mut scratch.masses, &mut scratch.gravity_on);
         let (masses, gravity_on) = (&scratch.masses, &scratch.gravity_on);
         let nm = cfg.materials.len();
         let grain_params: Vec<PairParameters> = (0..nm * nm)
