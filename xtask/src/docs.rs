@@ -85,10 +85,27 @@ pub fn stamp() -> String {
             .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
             .unwrap_or_else(|| "unknown".into())
     };
+    // Edits under docs/ (these very tables among them) do not change what was measured.
+    let local = run(
+        "git",
+        &[
+            "status",
+            "--porcelain",
+            "--untracked-files=no",
+            "--",
+            ".",
+            ":(exclude)docs",
+        ],
+    );
     format!(
-        "{} UTC, commit {}",
+        "{} UTC, commit {}{}",
         run("date", &["-u", "+%Y-%m-%d %H:%M"]),
-        run("git", &["rev-parse", "--short", "HEAD"])
+        run("git", &["rev-parse", "--short", "HEAD"]),
+        if local.is_empty() || local == "unknown" {
+            ""
+        } else {
+            " with uncommitted changes"
+        }
     )
 }
 
