@@ -150,7 +150,9 @@ struct GrainLoad {
 /// the bits do not depend on the thread count.
 const GRAIN_CHUNK: usize = 1024;
 
-/// Per-grain sums of the step.
+/// What one grain's contacts add up to in a step: its load (force, torque) and its shares of
+/// the step's totals (contact energies, power on kinematic bodies, the unbalanced-force sums,
+/// its deepest wall or body overlap as a ratio of its minor semi-axis).
 #[derive(Clone, Copy, Debug, Default)]
 struct GrainSums {
     force: DVec3,
@@ -904,8 +906,9 @@ impl Simulation {
         // body, and one unused slot per grain without bodies so the chunks line up.
         let nb = bodies.len().max(1);
         scratch.body_force.resize(n * nb, DVec3::ZERO);
-        // The load of one grain: its walls and kinematic bodies, then the gather of its pair
-        // forces in the fixed CSR order.
+        // The sums of one grain: its walls and kinematic bodies, then the gather of its pair
+        // forces in the fixed CSR order. `touched` says whether a wall or body slot of the grain
+        // held a contact before the step, and is updated for the next.
         let grain_load = |g: usize,
                           touched: &mut bool,
                           hist: &mut [ContactHistory],
