@@ -205,6 +205,8 @@ struct Timed {
     shares: [f64; 6],
     /// Narrow-phase wall time per candidate pair and per grain–grain contact (ns).
     narrow_ns: [f64; 2],
+    /// Grain–grain contacts of the last step.
+    grain_contacts: usize,
 }
 
 /// `warmup` untimed steps, then `steps` timed ones with contact records on one step in 100 (as
@@ -241,6 +243,7 @@ fn timed(sim: &mut Simulation, warmup: usize, steps: usize, all_records: bool) -
         phases,
         shares,
         narrow_ns,
+        grain_contacts: contacts,
     }
 }
 
@@ -297,11 +300,7 @@ fn main() {
             let n = sim.grains.len();
             // The peer's 200 untimed warm-up steps.
             let run = timed(&mut sim, 200, steps, false);
-            let pairs = sim
-                .contacts()
-                .iter()
-                .filter(|c| matches!(c.partner, micromorph_dem::Partner::Grain(_)))
-                .count();
+            let pairs = run.grain_contacts;
             let max_speed = sim
                 .grains
                 .body
