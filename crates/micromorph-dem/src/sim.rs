@@ -655,6 +655,7 @@ impl Simulation {
         // start with unloaded springs).
         let elapsed = if first { 0.0 } else { dt };
         let n = self.grains.len();
+        self.check_store(n)?;
         let mut clock = Lap::start();
         let mut times = self.phase_times;
 
@@ -1250,6 +1251,32 @@ impl Simulation {
             .collect();
         self.build_adjacency();
         Ok(())
+    }
+
+    /// Refuses a particle store whose arrays no longer match (grains pushed or removed through
+    /// the public fields after construction): the per-grain state of the contacts would be
+    /// misaligned, so the step stops instead of pairing grains with the wrong histories.
+    fn check_store(&self, n: usize) -> Result<(), DemError> {
+        let g = &self.grains;
+        let ext = (self.walls.len() + self.bodies.len()).max(1);
+        let lengths = [
+            ("semi_axes", g.semi_axes.len(), n),
+            ("material", g.material.len(), n),
+            ("body", g.body.len(), n),
+            (
+                "wall and body contact histories",
+                self.ext_hist.len(),
+                n * ext,
+            ),
+            ("wall contact flags", self.ext_touched.len(), n),
+        ];
+        match lengths.iter().find(|(_, have, want)| have != want) {
+            Some((what, have, want)) => Err(DemError::Invalid(format!(
+                "grains: {n} ids but {have} entries of {what} (expected {want}); grains cannot be \
+                 added or removed after Simulation::new — build a new simulation"
+            ))),
+            None => Ok(()),
+        }
     }
 
     fn unstable(&self, diagnosis: String) -> DemError {

@@ -440,6 +440,25 @@ fn a_non_finite_pose_stops_the_step_naming_the_grain() {
 }
 
 #[test]
+fn grains_added_after_construction_are_refused() {
+    // The contact state is laid out per grain at construction: a grain pushed through the
+    // public store afterwards would be paired with another grain's histories.
+    let mut sim = bed(20, 0.02, config(1e-6, 1e8, 0.3, 0.0), 4);
+    run(&mut sim, 2);
+    let b = sim.grains.body[0];
+    let a = sim.grains.semi_axes[0];
+    sim.grains.push(999, a, 0, b);
+    let msg = sim
+        .step()
+        .expect_err("a grown store must be refused")
+        .to_string();
+    assert!(
+        msg.contains("21 ids") && msg.contains("Simulation::new"),
+        "{msg}"
+    );
+}
+
+#[test]
 fn friction_per_material_pair_overrides_the_defaults() {
     // A grain sliding on the floor: decelerates with the default wall friction, keeps its
     // speed when the (grain material, wall material) pair is made frictionless.
