@@ -1,5 +1,5 @@
 //! Integrator bench: one leapfrog step (translation + symplectic rotation + damping) of 1024
-//! free ellipsoids with forces and torques.
+//! free ellipsoids with forces and torques, and of 1024 spheres (the isotropic rotor).
 
 use std::hint::black_box;
 
@@ -40,6 +40,24 @@ fn bench(c: &mut Criterion) {
     g.throughput(Throughput::Elements(N as u64));
     g.bench_function("rigid_body_step", |b| {
         let mut work = bodies.clone();
+        b.iter(|| {
+            for body in work.iter_mut() {
+                body.step(black_box(force), black_box(torque), gravity, 5e-6, 0.0);
+            }
+            black_box(&work);
+        });
+    });
+    let spheres: Vec<RigidBody> = bodies
+        .iter()
+        .map(|b| {
+            let mut s = *b;
+            s.inertia = DVec3::splat(b.inertia.x);
+            s.set_angular_velocity(b.angular_velocity);
+            s
+        })
+        .collect();
+    g.bench_function("rigid_body_step_sphere", |b| {
+        let mut work = spheres.clone();
         b.iter(|| {
             for body in work.iter_mut() {
                 body.step(black_box(force), black_box(torque), gravity, 5e-6, 0.0);
