@@ -1072,8 +1072,11 @@ impl Simulation {
                     t.elastic += s.elastic;
                     t.dissipated += s.dissipated;
                     t.power += s.power;
-                    for (f, b) in t.body_force.iter_mut().zip(body_force.iter()) {
-                        *f += *b;
+                    // (Without kinematic bodies the one slot per grain stays zero: not read.)
+                    if !bodies.is_empty() {
+                        for (f, b) in t.body_force.iter_mut().zip(body_force.iter()) {
+                            *f += *b;
+                        }
                     }
                     let weight = if gravity_on[g] {
                         cfg.gravity * masses[g]
