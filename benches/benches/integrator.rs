@@ -38,15 +38,6 @@ fn bench(c: &mut Criterion) {
     let gravity = DVec3::new(0.0, 0.0, -9.81);
     let mut g = c.benchmark_group("integrator");
     g.throughput(Throughput::Elements(N as u64));
-    g.bench_function("rigid_body_step", |b| {
-        let mut work = bodies.clone();
-        b.iter(|| {
-            for body in work.iter_mut() {
-                body.step(black_box(force), black_box(torque), gravity, 5e-6, 0.0);
-            }
-            black_box(&work);
-        });
-    });
     let spheres: Vec<RigidBody> = bodies
         .iter()
         .map(|b| {
@@ -56,15 +47,20 @@ fn bench(c: &mut Criterion) {
             s
         })
         .collect();
-    g.bench_function("rigid_body_step_sphere", |b| {
-        let mut work = spheres.clone();
-        b.iter(|| {
-            for body in work.iter_mut() {
-                body.step(black_box(force), black_box(torque), gravity, 5e-6, 0.0);
-            }
-            black_box(&work);
+    for (name, set) in [
+        ("rigid_body_step", &bodies),
+        ("rigid_body_step_sphere", &spheres),
+    ] {
+        g.bench_function(name, |b| {
+            let mut work = set.clone();
+            b.iter(|| {
+                for body in work.iter_mut() {
+                    body.step(black_box(force), black_box(torque), gravity, 5e-6, 0.0);
+                }
+                black_box(&work);
+            });
         });
-    });
+    }
     g.finish();
 }
 
