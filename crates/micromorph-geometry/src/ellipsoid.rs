@@ -111,20 +111,6 @@ impl Ellipsoid {
         Self::new(center, DQuat::IDENTITY, DVec3::splat(radius))
     }
 
-    /// Checks a pose for [`Ellipsoid::new`] without building the shape: a finite centre within
-    /// range and a finite, non-zero quaternion.
-    pub fn check_pose(center: DVec3, orientation: DQuat) -> Result<(), ShapeError> {
-        check_finite("center", &center.to_array())?;
-        let q = orientation;
-        let wxyz = [q.w, q.x, q.y, q.z];
-        check_finite("quat_wxyz", &wxyz)?;
-        Self::check_center(center)?;
-        if q.length() <= 1e-150 {
-            return Err(ShapeError::ZeroQuaternion(wxyz));
-        }
-        Ok(())
-    }
-
     fn check_center(center: DVec3) -> Result<(), ShapeError> {
         for (index, value) in center.to_array().into_iter().enumerate() {
             if value.abs() > MAX_LENGTH {
