@@ -270,11 +270,13 @@ pub fn evaluate(
     xi += vt * elapsed;
     let mut ft = -xi * kt;
     let cap = params.friction * normal_force;
-    let ft_len = ft.length();
     let mut sliding = false;
     let mut slip_loss = 0.0;
-    if ft_len > cap {
+    // Compared squared (cap ≥ 0): the square root is needed only for a sliding contact, and
+    // it no longer stalls every contact on its latency.
+    if ft.length_squared() > cap * cap {
         sliding = true;
+        let ft_len = ft.length();
         let scale = if ft_len > 0.0 { cap / ft_len } else { 0.0 };
         let trial = xi.length();
         ft *= scale;

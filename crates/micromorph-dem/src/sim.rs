@@ -179,6 +179,62 @@ struct GrainTotals {
     worst: (f64, usize),
 }
 
+/// What [`prepare`] found.
+struct Prepared {
+    /// Some grain cannot be a shape (a non-finite pose or invalid semi-axes).
+    invalid: bool,
+    /// The pair list must be rebuilt: it is stale, or some grain moved more than skin/2.
+    rebuild: bool,
+}
+
+/// One parallel pass over the bodies that writes everything the pair and grain loops read of
+/// them: the shape, the motion, and the mass and gravity flag packed apart (the pair loop would
+/// otherwise touch a whole rigid body's cache line for one number). The same pass checks each
+/// grain's displacement against the Verlet skin, so the bodies are read once per step.
+fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64) -> Prepared {
+    let n = grains.len();
+    let placeholder = Ellipsoid::sphere(DVec3::ZERO, 1.0).expect("unit sphere");
+    let invalid = AtomicBool::new(false);
+    let stale = verlet.stale(n);
+    let moved = AtomicBool::new(false);
+    let reference = verlet.reference_positions();
+    scratch.shapes.resize(n, placeholder);
+    scratch.motions.resize(n, BodyMotion::default());
+    scratch.masses.resize(n, 0.0);
+    scratch.gravity_on.resize(n, false);
+    grains
+        .body
+        .par_iter()
+        .zip(&grains.semi_axes)
+        .zip(scratch.shapes.par_iter_mut())
+        .zip(scratch.motions.par_iter_mut())
+        .zip(scratch.masses.par_iter_mut())
+        .zip(scratch.gravity_on.par_iter_mut())
+        .enumerate()
+        .for_each(|(k, (((((b, a), shape), motion), mass), gravity))| {
+            *shape = Ellipsoid::new(b.position, b.orientation, *a).unwrap_or_else(|_| {
+                invalid.store(true, Ordering::Relaxed);
+                placeholder
+            });
+            if !stale && verlet.moved_beyond_skin(b.position, reference[k]) {
+                moved.store(true, Ordering::Relaxed);
+            }
+            *motion = BodyMotion {
+                centre: b.position,
+                velocity_half: b.velocity,
+                angular_velocity_half: b.angular_velocity,
+                velocity: b.velocity_now(dt),
+                angular_velocity: b.angular_velocity_now(dt),
+            };
+            *mass = b.mass;
+            *gravity = b.flags.gravity;
+        });
+    Prepared {
+        invalid: invalid.load(Ordering::Relaxed),
+        rebuild: stale || moved.load(Ordering::Relaxed),
+    }
+}
+
 /// Buffers reused from step to step (never part of the state: checkpoints skip them). Fresh
 /// vectors every step cost page faults and copies that dominated large beds.
 #[derive(Clone, Debug, Default)]
@@ -665,62 +721,12 @@ impl Simulation {
                 b.position += b.velocity * dt;
             }
         }
-        // 2. Shapes of this step.
-        let rebuild_due = |grains: &Grains, verlet: &VerletList| {
-            verlet.stale(grains.len())
-                || grains
-                    .body
-                    .par_iter()
-                    .zip(verlet.reference_positions())
-                    .any(|(b, r)| verlet.moved_beyond_skin(b.position, *r))
-        };
-        // Reorder for locality only just before a rebuild, so the pair list is rebuilt anyway.
-        let mut rebuild = rebuild_due(&self.grains, &self.verlet);
-        if rebuild
-            && self.config.reorder_every > 0
-            && self
-                .verlet
-                .builds()
-                .is_multiple_of(self.config.reorder_every)
-        {
-            self.reorder_by_cell();
-            rebuild = rebuild_due(&self.grains, &self.verlet);
-        }
-        // In parallel. A grain that cannot be a shape (a non-finite pose) stops the step before
-        // anything else reads it, and the lowest such index is reported, as a serial scan would.
-        // One pass over the bodies writes everything the pair and grain loops read of them: the
-        // shape, the motion, and the mass and gravity flag packed apart (the pair loop would
-        // otherwise touch a whole rigid body's cache line for one number).
-        let placeholder = Ellipsoid::sphere(DVec3::ZERO, 1.0).expect("unit sphere");
-        let invalid = AtomicBool::new(false);
-        scratch.shapes.resize(n, placeholder);
-        scratch.motions.resize(n, BodyMotion::default());
-        scratch.masses.resize(n, 0.0);
-        scratch.gravity_on.resize(n, false);
-        self.grains
-            .body
-            .par_iter()
-            .zip(&self.grains.semi_axes)
-            .zip(scratch.shapes.par_iter_mut())
-            .zip(scratch.motions.par_iter_mut())
-            .zip(scratch.masses.par_iter_mut())
-            .zip(scratch.gravity_on.par_iter_mut())
-            .for_each(|(((((b, a), shape), motion), mass), gravity)| {
-                *shape = Ellipsoid::new(b.position, b.orientation, *a).unwrap_or_else(|_| {
-                    invalid.store(true, Ordering::Relaxed);
-                    placeholder
-                });
-                *motion = BodyMotion {
-                    centre: b.position,
-                    velocity_half: b.velocity,
-                    angular_velocity_half: b.angular_velocity,
-                    velocity: b.velocity_now(dt),
-                    angular_velocity: b.angular_velocity_now(dt),
-                };
-                *mass = b.mass;
-                *gravity = b.flags.gravity;
-            });
-        if invalid.load(Ordering::Relaxed) {
+        // 2. Shapes of this step, and whether the pair list is due for a rebuild (one pass).
+        let mut prepared = prepare(&self.grains, &self.verlet, scratch, dt);
+        // A grain that cannot be a shape (a non-finite pose) stops the step before anything
+        // else reads it or reorders it, and the lowest such index is reported, as a serial
+        // scan would.
+        if prepared.invalid {
             let grains = &self.grains;
             let failure = grains
                 .body
@@ -736,6 +742,19 @@ impl Simulation {
                 return Err(self.unstable(format!("grain {}: {e}", grains.id[k])));
             }
         }
+        // Reorder for locality only just before a rebuild, so the pair list is rebuilt anyway;
+        // the shapes are then prepared again in the new order.
+        if prepared.rebuild
+            && self.config.reorder_every > 0
+            && self
+                .verlet
+                .builds()
+                .is_multiple_of(self.config.reorder_every)
+        {
+            self.reorder_by_cell();
+            prepared = prepare(&self.grains, &self.verlet, scratch, dt);
+        }
+        let rebuild = prepared.rebuild;
         let shapes = &scratch.shapes;
         times.shapes += clock.lap();
         if rebuild {
