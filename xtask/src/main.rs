@@ -5,11 +5,12 @@
 //! * `cargo xtask fuzz-geometry [--pairs N] [--seed S]` — random contact pairs with aspect ratios
 //!   up to 20:1: no panic, no NaN; prints non-convergence rates and iteration distributions.
 //! * `cargo xtask bench [--scene spheres|ellipsoids] [--n N] [--threads T] [--steps S]
-//!   [--settled] [--no-peer]` — whole-engine throughput in release mode
+//!   [--repeats R] [--settled] [--no-peer]` — whole-engine throughput in release mode
 //!   (`benches/src/bin/throughput.rs`), one `bench scene=… n=… threads=… particle_steps_per_s=…`
-//!   line per scene and a markdown table. A complete set (no selection; or `--settled [--n N]`)
-//!   writes its table into docs/performance.md; with liggghts installed, a complete lattice run
-//!   ends with the peer comparison below.
+//!   line per scene (the median of R rounds), a markdown table, and the scaling and two-thread
+//!   ratios of the medians. A complete set (no selection; or `--settled [--n N]`) runs 3 rounds
+//!   unless told otherwise and writes its table into docs/performance.md; with liggghts
+//!   installed, a complete lattice run ends with the peer comparison below.
 //! * `cargo xtask bench --peer [--n 5000|20000] [--steps S] [--repeats R]` — micromorph and
 //!   LIGGGHTS on the same settled sphere bed, one core each, interleaved (`peer.rs`); the result
 //!   goes into docs/performance.md.
@@ -44,7 +45,7 @@ enum Task {
     /// Whole-engine throughput (particle-steps per second) on dense beds, release build.
     Bench {
         /// Arguments passed on: --scene spheres|ellipsoids, --n N, --threads T, --steps S,
-        /// --settled, --records, --no-peer; or --peer [--n N] [--steps S] [--repeats R] for the
+        /// --repeats R, --settled, --records, --no-peer; or --peer [--n N] [--steps S] [--repeats R] for the
         /// side-by-side run against LIGGGHTS.
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
@@ -126,6 +127,11 @@ fn main() -> anyhow::Result<()> {
                     || (!settled && a == "--n")
             };
             let complete = !args.iter().any(selects);
+            let mut args = args;
+            // A complete set goes into the docs: medians of 3 rounds on a shared machine.
+            if complete && !args.iter().any(|a| a == "--repeats") {
+                args.extend(["--repeats".to_string(), "3".to_string()]);
+            }
             let mut all = vec![
                 "run",
                 "--release",
@@ -139,18 +145,20 @@ fn main() -> anyhow::Result<()> {
             let out = docs::cargo_tee(&all)?;
             let root = workspace_root()?;
             if complete {
-                let content = format!(
-                    "Measured {}, {} steps per scene (`cargo xtask bench{}`):\n\n{}",
-                    docs::stamp(),
+                let value = |key: &str, default: &'static str| {
                     args.iter()
-                        .position(|a| a == "--steps")
+                        .position(|a| a == key)
                         .and_then(|i| args.get(i + 1))
-                        .map_or("200", String::as_str),
-                    if settled {
-                        format!(" {}", args.join(" "))
-                    } else {
-                        String::new()
-                    },
+                        .map_or(default, String::as_str)
+                        .to_string()
+                };
+                let content = format!(
+                    "Measured {}, {} steps per scene, the median of {} rounds over all scenes \
+                     (slowest–fastest round in brackets; `cargo xtask bench {}`):\n\n{}",
+                    docs::stamp(),
+                    value("--steps", "200"),
+                    value("--repeats", "1"),
+                    args.join(" "),
                     docs::markdown_of(&out)
                 );
                 let section = if settled { "bench-settled" } else { "bench" };

@@ -1,7 +1,10 @@
 //! Whole-engine throughput: particle-steps per second per core on dense beds.
 //!
 //! `cargo run --release -p benches --bin throughput -- [--scene spheres|ellipsoids] [--n N]
-//! [--threads T] [--steps S] [--settled] [--records]` (or `cargo xtask bench`). `--settled` times
+//! [--threads T] [--steps S] [--repeats R] [--settled] [--records]` (or `cargo xtask bench`).
+//! `--repeats R` times every scene R times, in R rounds over all scenes (so that a burst of
+//! outside load on a shared machine hits one round, not one scene), and reports the median
+//! round with the spread of all of them. `--settled` times
 //! a deposited bed instead of the lattice (built once, cached under `target/beds/`). Contact
 //! records are written on one step in 100, as by a run that samples every 100 steps;
 //! `--records` writes them on every step. Each scene is a dense, axis-aligned
@@ -12,7 +15,10 @@
 //! and candidate pairs per grain, the share of each phase of the step (`phase_<name>=`, from
 //! [`Simulation::phase_times`]) and the narrow phase's wall time per candidate pair (ns, the
 //! law included). `--peer-bed FILE` times the peer benchmark's settled sphere bed instead (see
-//! `cargo xtask bench --peer`). A markdown table of all scenes (docs/performance.md) follows.
+//! `cargo xtask bench --peer`). A markdown table of all scenes (docs/performance.md) follows,
+//! then the two ratios the engine issue asks for, from the medians: the cost per particle-step
+//! of the largest bed over the smallest (`scaling scene=… threads=… cost_ratio=…`), and the
+//! rate on 2 threads over 1 (`speedup scene=… n=… ratio=…`).
 
 use std::time::Instant;
 
@@ -255,12 +261,14 @@ fn main() {
             .and_then(|i| args.get(i + 1))
             .cloned()
     };
-    let usage = "allowed: --scene spheres|ellipsoids, --n N, --threads T, --steps S, --settled, --records, --peer-bed FILE";
+    let usage = "allowed: --scene spheres|ellipsoids, --n N, --threads T, --steps S, --repeats R, --settled, --records, --peer-bed FILE";
     let mut k = 1;
     while k < args.len() {
         match args[k].as_str() {
             "--settled" | "--records" => k += 1,
-            "--scene" | "--n" | "--threads" | "--steps" | "--peer-bed" if k + 1 < args.len() => {
+            "--scene" | "--n" | "--threads" | "--steps" | "--repeats" | "--peer-bed"
+                if k + 1 < args.len() =>
+            {
                 k += 2;
             }
             other => {
@@ -287,6 +295,14 @@ fn main() {
     let steps: usize = get("--steps")
         .map(|s| s.parse().expect("--steps S"))
         .unwrap_or(200);
+    let repeats: usize = match get("--repeats").map(|s| s.parse::<usize>()) {
+        None => 1,
+        Some(Ok(r)) if r > 0 => r,
+        Some(_) => {
+            eprintln!("throughput: --repeats needs a positive integer ({usage})");
+            std::process::exit(2);
+        }
+    };
     let settled_beds = args.iter().any(|a| a == "--settled");
     if let Some(path) = get("--peer-bed") {
         let t: usize = get("--threads").map_or(1, |s| s.parse().expect("--threads T"));
@@ -323,50 +339,133 @@ fn main() {
         "| scene | N | threads | particle-steps/s | per core | contacts / grain | candidates / grain | narrow ns / pair | narrow ns / contact | shapes | broadphase | narrow | grains | reduce | integrate |".to_string(),
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|".to_string(),
     ];
+    let mut cases: Vec<(&str, usize, usize)> = vec![];
     for name in &scenes {
         for &n in &sizes {
             for &t in &threads {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build()
-                    .unwrap();
-                // Built (and for --settled deposited) on all cores: the bed is the same bit for
-                // bit with any thread count.
-                let mut sim = if settled_beds {
-                    settled(*name == "ellipsoids", n)
-                } else {
-                    scene(*name == "ellipsoids", n)
-                };
-                let (run, contacts) = pool.install(|| {
-                    let run = timed(&mut sim, 20, steps, all_records);
-                    eprintln!(
-                        "  {name} n={n} threads={t}: {} Verlet builds in total",
-                        sim.rebuilds()
-                    );
-                    (run, sim.contacts().len() as f64 / n as f64)
-                });
-                println!(
-                    "bench scene={name} n={n} threads={t} particle_steps_per_s={:.4e} per_core={:.4e} contacts_per_particle={contacts:.2} candidate_pairs_per_particle={:.2}{}",
-                    run.rate,
-                    run.rate / t as f64,
-                    run.candidates,
-                    run.phases
-                );
-                let shares: Vec<String> = run.shares.iter().map(|x| format!("{x:.2}")).collect();
-                table.push(format!(
-                    "| {name} | {n} | {t} | {:.3e} | {:.3e} | {contacts:.2} | {:.2} | {:.1} | {:.1} | {} |",
-                    run.rate,
-                    run.rate / t as f64,
-                    run.candidates,
-                    run.narrow_ns[0],
-                    run.narrow_ns[1],
-                    shares.join(" | ")
-                ));
+                cases.push((name, n, t));
             }
         }
+    }
+    // Rounds over all scenes; every round starts each scene afresh from the same bed.
+    let mut runs: Vec<Vec<(Timed, f64)>> = cases.iter().map(|_| vec![]).collect();
+    for round in 1..=repeats {
+        for (case, &(name, n, t)) in cases.iter().enumerate() {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .unwrap();
+            // Built (and for --settled deposited) on all cores: the bed is the same bit for
+            // bit with any thread count.
+            let mut sim = if settled_beds {
+                settled(name == "ellipsoids", n)
+            } else {
+                scene(name == "ellipsoids", n)
+            };
+            let (run, contacts) = pool.install(|| {
+                let run = timed(&mut sim, 20, steps, all_records);
+                eprintln!(
+                    "  {name} n={n} threads={t} round {round}/{repeats}: {:.4e} particle-steps/s, {} Verlet builds in total",
+                    run.rate,
+                    sim.rebuilds()
+                );
+                (run, sim.contacts().len() as f64 / n as f64)
+            });
+            runs[case].push((run, contacts));
+        }
+    }
+    // The median round of each scene (the upper one for an even count), with the spread.
+    let mut medians = vec![];
+    for (&(name, n, t), mut rounds) in cases.iter().zip(runs) {
+        rounds.sort_by(|a, b| a.0.rate.total_cmp(&b.0.rate));
+        let (slowest, fastest) = (rounds[0].0.rate, rounds[repeats - 1].0.rate);
+        let spread = if repeats > 1 {
+            format!(" rounds={repeats} min={slowest:.4e} max={fastest:.4e}")
+        } else {
+            String::new()
+        };
+        let (run, contacts) = rounds.swap_remove(repeats / 2);
+        println!(
+            "bench scene={name} n={n} threads={t} particle_steps_per_s={:.4e} per_core={:.4e} contacts_per_particle={contacts:.2} candidate_pairs_per_particle={:.2}{}{spread}",
+            run.rate,
+            run.rate / t as f64,
+            run.candidates,
+            run.phases
+        );
+        let shares: Vec<String> = run.shares.iter().map(|x| format!("{x:.2}")).collect();
+        let rate = if repeats > 1 {
+            format!("{:.3e} ({slowest:.3e}–{fastest:.3e})", run.rate)
+        } else {
+            format!("{:.3e}", run.rate)
+        };
+        table.push(format!(
+            "| {name} | {n} | {t} | {rate} | {:.3e} | {contacts:.2} | {:.2} | {:.1} | {:.1} | {} |",
+            run.rate / t as f64,
+            run.candidates,
+            run.narrow_ns[0],
+            run.narrow_ns[1],
+            shares.join(" | ")
+        ));
+        medians.push(((name, n, t), run.rate));
     }
     println!();
     for row in table {
         println!("{row}");
     }
+    println!();
+    for line in ratios(&medians) {
+        println!("{line}");
+    }
+}
+
+/// The scaling and two-thread ratios of the median rates `((scene, N, threads), rate)`: one
+/// markdown bullet and one `scaling …`/`speedup …` line each.
+fn ratios(medians: &[((&str, usize, usize), f64)]) -> Vec<String> {
+    let rate = |name: &str, n: usize, t: usize| {
+        medians
+            .iter()
+            .find(|((s, m, u), _)| *s == name && *m == n && *u == t)
+            .map(|(_, r)| *r)
+    };
+    let mut out = vec![];
+    let mut names: Vec<&str> = medians.iter().map(|((s, _, _), _)| *s).collect();
+    names.dedup();
+    let mut sizes: Vec<usize> = medians.iter().map(|((_, n, _), _)| *n).collect();
+    sizes.sort_unstable();
+    sizes.dedup();
+    let mut threads: Vec<usize> = medians.iter().map(|((_, _, t), _)| *t).collect();
+    threads.sort_unstable();
+    threads.dedup();
+    for name in &names {
+        if let (Some(&lo), Some(&hi)) = (sizes.first(), sizes.last())
+            && lo != hi
+        {
+            for &t in &threads {
+                if let (Some(a), Some(b)) = (rate(name, lo, t), rate(name, hi, t)) {
+                    // Cost per particle-step is the inverse rate.
+                    let ratio = a / b;
+                    out.push(format!(
+                        "- {name}, {t} thread(s): cost per particle-step at {hi} grains / at {lo}: {ratio:.2} ({:+.0} %)",
+                        (ratio - 1.0) * 100.0
+                    ));
+                    out.push(format!(
+                        "scaling scene={name} threads={t} n_small={lo} n_large={hi} cost_ratio={ratio:.3}"
+                    ));
+                }
+            }
+        }
+        for &n in &sizes {
+            if let (Some(one), Some(two)) = (rate(name, n, 1), rate(name, n, 2)) {
+                out.push(format!(
+                    "- {name}, {n} grains: 2 threads / 1 thread: {:.2}×",
+                    two / one
+                ));
+                out.push(format!(
+                    "speedup scene={name} n={n} threads=2 ratio={:.3}",
+                    two / one
+                ));
+            }
+        }
+    }
+    out
 }
