@@ -304,6 +304,9 @@ impl Simulation {
     ) -> Result<Self, DemError> {
         let mut sim = Self::assemble(config, grains, walls, bodies, seed)?;
         sim.check_initial_overlaps()?;
+        for b in &sim.bodies {
+            sim.check_body_overlaps(b)?;
+        }
         Ok(sim)
     }
 
@@ -422,6 +425,35 @@ impl Simulation {
         Ok(())
     }
 
+    /// Refuses a kinematic body that starts overlapping a grain beyond the watchdog limit (the
+    /// first step would stop with a misleading diagnosis about Δt).
+    fn check_body_overlaps(&self, body: &KinematicBody) -> Result<(), DemError> {
+        let shape = Ellipsoid::new(body.position, body.orientation, body.semi_axes)
+            .map_err(|e| DemError::Invalid(format!("kinematic body: {e}")))?;
+        let g = &self.grains;
+        for k in 0..g.len() {
+            let b = &g.body[k];
+            let reach = shape.bounding_radius() + g.semi_axes[k].max_element();
+            if b.position.distance_squared(body.position) > reach * reach {
+                continue;
+            }
+            let Ok(e) = Ellipsoid::new(b.position, b.orientation, g.semi_axes[k]) else {
+                continue; // an invalid grain is refused by the shape pass, with its id
+            };
+            let ratio = ellipsoid_ellipsoid(&e, &shape, None, &self.config.solver).depth
+                / e.min_semi_axis();
+            if ratio > self.config.max_overlap_ratio {
+                return Err(DemError::Invalid(format!(
+                    "kinematic body at {:?} m starts overlapping grain {} by {ratio:.3} × its minor semi-axis (limit max_overlap_ratio = {})",
+                    body.position.to_array(),
+                    g.id[k],
+                    self.config.max_overlap_ratio
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// Replaces the settings between stages (e.g. deposition, then pile driving at another
     /// damping); validated first. Contacts keep their history; the Verlet list is rebuilt when
     /// the skin changes.
@@ -467,8 +499,7 @@ impl Simulation {
                 self.config.materials.len()
             )));
         }
-        Ellipsoid::new(body.position, body.orientation, body.semi_axes)
-            .map_err(|e| DemError::Invalid(format!("kinematic body: {e}")))?;
+        self.check_body_overlaps(&body)?;
         let old = (self.walls.len() + self.bodies.len()).max(1);
         let used = self.walls.len() + self.bodies.len();
         let ext = std::mem::take(&mut self.ext_hist);

@@ -158,6 +158,56 @@ fn dense_beds_of_near_spheres_and_of_elongated_grains_stay_finite() {
 }
 
 #[test]
+fn a_kinematic_body_placed_deep_inside_a_grain_is_refused_naming_both() {
+    // Not a Δt problem, so the engine says what it is before the first step, whether the body
+    // comes with the scene or is added later (as the pile is, after deposition).
+    let axes = DVec3::new(1e-3, 0.8e-3, 0.6e-3);
+    let mut grains = Grains::default();
+    grain(
+        &mut grains,
+        7,
+        DVec3::new(0.0, 0.0, 0.6e-3),
+        DQuat::IDENTITY,
+        axes,
+    );
+    let floor = Wall {
+        plane: Plane::new(DVec3::ZERO, DVec3::Z).unwrap(),
+        material: 0,
+    };
+    // Its tip 0.5 mm into the grain's top (0.83 × the minor semi-axis).
+    let pile = |tip: f64| KinematicBody {
+        semi_axes: DVec3::new(2e-3, 2e-3, 6e-3),
+        position: DVec3::new(0.0, 0.0, tip + 6e-3),
+        orientation: DQuat::IDENTITY,
+        velocity: DVec3::new(0.0, 0.0, -0.25),
+        material: 0,
+    };
+    let err = Simulation::new(
+        config(1e-6, 2.9e10),
+        grains.clone(),
+        vec![floor],
+        vec![pile(0.7e-3)],
+        0,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("kinematic body")
+            && err.contains("grain 7 by 0.833")
+            && err.contains("max_overlap_ratio"),
+        "{err}"
+    );
+    let mut sim = Simulation::new(config(1e-6, 2.9e10), grains, vec![floor], vec![], 0).unwrap();
+    let err = sim.add_body(pile(0.7e-3)).unwrap_err().to_string();
+    assert!(
+        err.contains("grain 7") && err.contains("overlapping"),
+        "{err}"
+    );
+    // Clear of the grain, the same body is accepted.
+    sim.add_body(pile(1.3e-3)).unwrap();
+}
+
+#[test]
 fn grain_trapped_between_the_pile_and_a_wall_is_stopped_with_a_diagnosis() {
     // A pile driven down at 0.25 m/s onto a grain lying on the floor: the grain is squeezed;
     // the run must stop with the grain named before anything turns non-finite.

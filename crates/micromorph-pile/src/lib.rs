@@ -24,6 +24,7 @@
 
 use glam::{DQuat, DVec2, DVec3};
 use micromorph_dem::{DemError, KinematicBody, Simulation};
+use micromorph_geometry::{Ellipsoid, SolverOptions, ellipsoid_ellipsoid};
 
 /// The pile: a prolate ellipsoid of revolution with its long axis vertical (SI units).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -70,22 +71,60 @@ impl Pile {
         Ok(())
     }
 
-    /// Adds the pile to `sim` as a kinematic body of material 0 with its tip `gap` above
-    /// `surface` (m); returns its body index.
+    /// Adds the pile to `sim` as a kinematic body of material 0 with its tip at
+    /// [`Pile::start_tip`] (`gap` above `surface`, m, unless a grain is in the way); returns its
+    /// body index.
     pub fn place(&self, sim: &mut Simulation, surface: f64) -> Result<usize, DemError> {
         self.validate()?;
-        let centre = DVec3::new(
-            self.axis.x,
-            self.axis.y,
-            surface + self.gap + self.half_length,
-        );
+        let tip = self.start_tip(sim, surface);
         sim.add_body(KinematicBody {
-            semi_axes: DVec3::new(self.radius, self.radius, self.half_length),
-            position: centre,
+            semi_axes: self.semi_axes(),
+            position: self.centre_at(tip),
             orientation: DQuat::IDENTITY,
             velocity: DVec3::new(0.0, 0.0, -self.speed),
             material: 0,
         })
+    }
+
+    /// Height of the tip at the start (m): `gap` above `surface`. The surface is a percentile of
+    /// the bed (`surface_height`), so a grain that came to rest on top of the others can reach
+    /// above it; when such a grain would overlap the pile there, the tip starts `gap` above the
+    /// bounding sphere of the highest grain under the pile instead, so the pile never starts
+    /// inside a grain (which the watchdog would stop at once).
+    pub fn start_tip(&self, sim: &Simulation, surface: f64) -> f64 {
+        let nominal = surface + self.gap;
+        let Ok(pile) = Ellipsoid::new(self.centre_at(nominal), DQuat::IDENTITY, self.semi_axes())
+        else {
+            return nominal; // not a valid shape: add_body reports it
+        };
+        let g = &sim.grains;
+        // Grains whose bounding sphere reaches into the pile's vertical cylinder, with the tops
+        // of those spheres.
+        let under: Vec<(usize, f64)> = (0..g.len())
+            .filter_map(|k| {
+                let (x, r) = (g.body[k].position, g.semi_axes[k].max_element());
+                let off = DVec2::new(x.x, x.y) - self.axis;
+                (off.length() < self.radius + r).then_some((k, x.z + r))
+            })
+            .collect();
+        let in_the_way = under.iter().any(|&(k, _)| {
+            Ellipsoid::new(g.body[k].position, g.body[k].orientation, g.semi_axes[k]).is_ok_and(
+                |e| ellipsoid_ellipsoid(&pile, &e, None, &SolverOptions::default()).depth > 0.0,
+            )
+        });
+        if !in_the_way {
+            return nominal;
+        }
+        under.iter().map(|&(_, top)| top).fold(surface, f64::max) + self.gap
+    }
+
+    fn semi_axes(&self) -> DVec3 {
+        DVec3::new(self.radius, self.radius, self.half_length)
+    }
+
+    /// The pile's centre when its tip is at height `tip` (m).
+    fn centre_at(&self, tip: f64) -> DVec3 {
+        DVec3::new(self.axis.x, self.axis.y, tip + self.half_length)
     }
 
     /// Height of the tip of body `k` (m).
@@ -169,6 +208,50 @@ mod tests {
         // Once in, the bed pushes back: the mean force of the last 100 steps is upward.
         let late: f64 = force_at[500..].iter().sum::<f64>() / 100.0;
         assert!(late > 0.0, "mean force {late} N");
+    }
+
+    /// A grain resting on top of the bed, on the axis and above the percentile surface, would sit
+    /// inside the pile at its nominal start: the pile starts above it instead, untouched.
+    #[test]
+    fn a_grain_above_the_surface_on_the_axis_lifts_the_start() {
+        let mut sim = bed();
+        let surface = surface_height(&sim.grains);
+        let p = pile();
+        // The grain nearest the axis among the top ones, moved onto the axis just under the
+        // nominal tip (so the pile there would hold it half inside).
+        let k = (0..sim.grains.len())
+            .max_by(|&a, &b| {
+                let z = |i: usize| sim.grains.body[i].position.z;
+                z(a).total_cmp(&z(b))
+            })
+            .unwrap();
+        let a = sim.grains.semi_axes[k];
+        sim.grains.body[k].position = DVec3::new(0.0, 0.0, surface + p.gap);
+        let nominal =
+            Ellipsoid::new(p.centre_at(surface + p.gap), DQuat::IDENTITY, p.semi_axes()).unwrap();
+        let grain = Ellipsoid::new(
+            sim.grains.body[k].position,
+            sim.grains.body[k].orientation,
+            a,
+        )
+        .unwrap();
+        let depth = ellipsoid_ellipsoid(&nominal, &grain, None, &SolverOptions::default()).depth;
+        assert!(
+            depth > 0.1 * a.min_element(),
+            "the nominal pile would overlap by {depth} m"
+        );
+        let b = p.place(&mut sim, surface).unwrap();
+        let tip = Pile::tip_height(&sim, b);
+        assert!(
+            (tip - (surface + p.gap + a.max_element() + p.gap)).abs() < 1e-12,
+            "tip {tip} m"
+        );
+        sim.step().unwrap();
+        assert_eq!(
+            sim.body_forces()[b],
+            DVec3::ZERO,
+            "nothing touches the pile at the start"
+        );
     }
 
     #[test]
