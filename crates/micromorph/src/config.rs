@@ -222,6 +222,12 @@ pub struct EngineNumerics {
     /// Reorder grains by cell every this many Verlet rebuilds (0 = never).
     #[serde(default = "defaults::reorder")]
     pub reorder_every: u64,
+    /// Angle tolerance of the common-normal contact solve (rad): the solve stops when its
+    /// Newton step turns the normal by less. Default 1e-10 rad, the kernel's own; 1e-6 rad runs
+    /// a settled ellipsoid bed 19 % faster with depths still exact to 3e-12 of the minor
+    /// semi-axis (docs/accuracy.md, "The tolerance of a DEM run").
+    #[serde(default = "defaults::contact_angle_tolerance")]
+    pub contact_angle_tolerance: f64,
     /// Run even when Δt exceeds the stability bound of the guard.
     #[serde(default)]
     pub allow_unstable_dt: bool,
@@ -233,6 +239,7 @@ impl Default for EngineNumerics {
             skin_ratio: defaults::skin(),
             max_overlap_ratio: defaults::max_overlap(),
             reorder_every: defaults::reorder(),
+            contact_angle_tolerance: defaults::contact_angle_tolerance(),
             allow_unstable_dt: false,
         }
     }
@@ -299,6 +306,9 @@ pub(crate) mod defaults {
     }
     pub fn reorder() -> u64 {
         10
+    }
+    pub fn contact_angle_tolerance() -> f64 {
+        super::SolverOptions::default().angle_tolerance
     }
     pub fn sample_every() -> u64 {
         100
@@ -517,7 +527,10 @@ impl Config {
             damping_ratio,
             background_damping,
             skin: self.skin(),
-            solver: SolverOptions::default(),
+            solver: SolverOptions {
+                angle_tolerance: self.engine.contact_angle_tolerance,
+                ..SolverOptions::default()
+            },
             max_overlap_ratio: self.engine.max_overlap_ratio,
             reorder_every: self.engine.reorder_every,
         }
@@ -732,6 +745,12 @@ impl Config {
             bail!("output.log_every = 0: must be ≥ 1 step");
         }
         positive("engine.skin_ratio", self.engine.skin_ratio, "")?;
+        let tol = self.engine.contact_angle_tolerance;
+        if !(tol > 0.0 && tol <= 1e-2) {
+            bail!(
+                "engine.contact_angle_tolerance = {tol:e} rad: must lie in (0, 1e-2] rad (the range of the accuracy study, docs/accuracy.md)"
+            );
+        }
         if !(self.engine.max_overlap_ratio > 0.0 && self.engine.max_overlap_ratio <= 1.0) {
             bail!(
                 "engine.max_overlap_ratio = {}: must lie in (0, 1]",
@@ -836,6 +855,27 @@ mod tests {
             e.contains("domain.size[2] = 0.5") && e.contains("floor"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn contact_tolerance_outside_the_studied_range_is_named() {
+        for bad in ["0", "-1e-6", "0.5", "nan"] {
+            let e = err(
+                &preset("pile-quick.toml"),
+                &[&format!("engine.contact_angle_tolerance={bad}")],
+            );
+            assert!(
+                e.contains("engine.contact_angle_tolerance") && e.contains("(0, 1e-2] rad"),
+                "{bad}: {e}"
+            );
+        }
+        let c = Config::parse(
+            &preset("pile-quick.toml"),
+            &["engine.contact_angle_tolerance=1e-6".into()],
+        )
+        .unwrap();
+        assert_eq!(c.drive_engine().solver.angle_tolerance, 1e-6);
+        assert_eq!(c.deposit_engine().solver.angle_tolerance, 1e-6);
     }
 
     #[test]

@@ -40,7 +40,8 @@ fn bed_key(c: &Config) -> u64 {
         (
             c.engine.skin_ratio,
             c.engine.max_overlap_ratio,
-            c.engine.reorder_every
+            c.engine.reorder_every,
+            c.engine.contact_angle_tolerance
         ),
         FORMAT_VERSION
     );
