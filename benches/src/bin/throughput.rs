@@ -412,22 +412,23 @@ fn main() {
     for row in table {
         println!("{row}");
     }
+    let (bullets, lines) = ratios(&medians);
     println!();
-    for line in ratios(&medians) {
+    for line in bullets.iter().chain(&lines) {
         println!("{line}");
     }
 }
 
-/// The scaling and two-thread ratios of the median rates `((scene, N, threads), rate)`: one
-/// markdown bullet and one `scaling …`/`speedup …` line each.
-fn ratios(medians: &[((&str, usize, usize), f64)]) -> Vec<String> {
+/// The scaling and two-thread ratios of the median rates `((scene, N, threads), rate)`, as
+/// markdown bullets and as `scaling …`/`speedup …` lines.
+fn ratios(medians: &[((&str, usize, usize), f64)]) -> (Vec<String>, Vec<String>) {
     let rate = |name: &str, n: usize, t: usize| {
         medians
             .iter()
             .find(|((s, m, u), _)| *s == name && *m == n && *u == t)
             .map(|(_, r)| *r)
     };
-    let mut out = vec![];
+    let (mut out, mut lines) = (vec![], vec![]);
     let mut names: Vec<&str> = medians.iter().map(|((s, _, _), _)| *s).collect();
     names.dedup();
     let mut sizes: Vec<usize> = medians.iter().map(|((_, n, _), _)| *n).collect();
@@ -448,7 +449,7 @@ fn ratios(medians: &[((&str, usize, usize), f64)]) -> Vec<String> {
                         "- {name}, {t} thread(s): cost per particle-step at {hi} grains / at {lo}: {ratio:.2} ({:+.0} %)",
                         (ratio - 1.0) * 100.0
                     ));
-                    out.push(format!(
+                    lines.push(format!(
                         "scaling scene={name} threads={t} n_small={lo} n_large={hi} cost_ratio={ratio:.3}"
                     ));
                 }
@@ -460,12 +461,46 @@ fn ratios(medians: &[((&str, usize, usize), f64)]) -> Vec<String> {
                     "- {name}, {n} grains: 2 threads / 1 thread: {:.2}×",
                     two / one
                 ));
-                out.push(format!(
+                lines.push(format!(
                     "speedup scene={name} n={n} threads=2 ratio={:.3}",
                     two / one
                 ));
             }
         }
     }
-    out
+    (out, lines)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ratios;
+
+    #[test]
+    fn scaling_is_the_cost_ratio_and_speedup_the_rate_ratio() {
+        // Cost per particle-step is 1/rate: 2e6 at 2k and 1.6e6 at 50k is +25 %.
+        let medians = [
+            (("spheres", 2000, 1), 2.0e6),
+            (("spheres", 2000, 2), 3.0e6),
+            (("spheres", 50000, 1), 1.6e6),
+            (("spheres", 50000, 2), 3.2e6),
+        ];
+        let (bullets, lines) = ratios(&medians);
+        assert!(
+            lines.contains(
+                &"scaling scene=spheres threads=1 n_small=2000 n_large=50000 cost_ratio=1.250"
+                    .to_string()
+            ),
+            "{lines:?}"
+        );
+        assert!(
+            lines.contains(&"speedup scene=spheres n=50000 threads=2 ratio=2.000".to_string()),
+            "{lines:?}"
+        );
+        assert!(
+            lines.contains(&"speedup scene=spheres n=2000 threads=2 ratio=1.500".to_string()),
+            "{lines:?}"
+        );
+        assert!(bullets.iter().any(|b| b.contains("+25 %")), "{bullets:?}");
+        assert_eq!(bullets.len(), lines.len());
+    }
 }
