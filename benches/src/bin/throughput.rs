@@ -4,7 +4,9 @@
 //! [--threads T] [--steps S] [--repeats R] [--settled] [--records]` (or `cargo xtask bench`).
 //! `--repeats R` times every scene R times, in R rounds over all scenes (so that a burst of
 //! outside load on a shared machine hits one round, not one scene), and reports the median
-//! round with the spread of all of them. `--settled` times
+//! round with the spread of all of them. `--tolerance RAD` sets the contact solver's angle
+//! tolerance of the timed steps (default: the kernel's 1e-10 rad; the beds are built and cached
+//! at the default either way; docs/accuracy.md). `--settled` times
 //! a deposited bed instead of the lattice (built once, cached under `target/beds/`). Contact
 //! records are written on one step in 100, as by a run that samples every 100 steps;
 //! `--records` writes them on every step. Each scene is a dense, axis-aligned
@@ -261,12 +263,13 @@ fn main() {
             .and_then(|i| args.get(i + 1))
             .cloned()
     };
-    let usage = "allowed: --scene spheres|ellipsoids, --n N, --threads T, --steps S, --repeats R, --settled, --records, --peer-bed FILE";
+    let usage = "allowed: --scene spheres|ellipsoids, --n N, --threads T, --steps S, --repeats R, --tolerance RAD, --settled, --records, --peer-bed FILE";
     let mut k = 1;
     while k < args.len() {
         match args[k].as_str() {
             "--settled" | "--records" => k += 1,
-            "--scene" | "--n" | "--threads" | "--steps" | "--repeats" | "--peer-bed"
+            "--scene" | "--n" | "--threads" | "--steps" | "--repeats" | "--tolerance"
+            | "--peer-bed"
                 if k + 1 < args.len() =>
             {
                 k += 2;
@@ -300,6 +303,14 @@ fn main() {
         Some(Ok(r)) if r > 0 => r,
         Some(_) => {
             eprintln!("throughput: --repeats needs a positive integer ({usage})");
+            std::process::exit(2);
+        }
+    };
+    let tolerance: Option<f64> = match get("--tolerance").map(|s| s.parse::<f64>()) {
+        None => None,
+        Some(Ok(t)) if t > 0.0 && t <= 1e-2 => Some(t),
+        Some(_) => {
+            eprintln!("throughput: --tolerance needs an angle in (0, 1e-2] rad ({usage})");
             std::process::exit(2);
         }
     };
@@ -362,6 +373,9 @@ fn main() {
             } else {
                 scene(name == "ellipsoids", n)
             };
+            if let Some(t) = tolerance {
+                sim.config.solver.angle_tolerance = t;
+            }
             let (run, contacts) = pool.install(|| {
                 let run = timed(&mut sim, 20, steps, all_records);
                 eprintln!(
