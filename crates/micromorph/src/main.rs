@@ -116,7 +116,27 @@ fn report(summary: &run::RunSummary) {
     }
 }
 
-fn main() -> anyhow::Result<()> {
+/// Prints an error as `Error: …` with its causes, and never a backtrace: users of the driver
+/// want the message (which names the key, the value and what is allowed), whatever
+/// `RUST_BACKTRACE` says. Exit code 1, as before.
+fn main() -> std::process::ExitCode {
+    match run_cli() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("Error: {e}");
+            let mut causes = e.chain().skip(1).peekable();
+            if causes.peek().is_some() {
+                eprintln!("\nCaused by:");
+                for cause in causes {
+                    eprintln!("    {cause}");
+                }
+            }
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run_cli() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Contact { cases, out } => {

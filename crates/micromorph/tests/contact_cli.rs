@@ -115,10 +115,14 @@ fn unreadable_input_fails_the_command() {
         .args(["contact", "--cases"])
         .arg(&missing)
         .args(["--out", "/tmp/never-written.json"])
+        // The message, never a backtrace, whatever the user's environment asks of anyhow.
+        .env("RUST_BACKTRACE", "1")
         .output()
         .unwrap();
-    assert!(!status.status.success());
-    assert!(String::from_utf8_lossy(&status.stderr).contains("cannot read cases file"));
+    assert_eq!(status.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&status.stderr);
+    assert!(stderr.contains("cannot read cases file"), "{stderr}");
+    assert!(!stderr.contains("backtrace"), "{stderr}");
     // Not JSON, and JSON without "cases": also whole-command errors.
     let (ok, _) = run(&json!({"no_cases": []}));
     assert!(!ok);
