@@ -420,7 +420,7 @@ fn main() {
             run.narrow_ns[1],
             shares.join(" | ")
         ));
-        medians.push(((name, n, t), run.rate));
+        medians.push(((name, n, t), run.rate, run.candidates));
     }
     println!();
     for row in table {
@@ -433,22 +433,27 @@ fn main() {
     }
 }
 
-/// The scaling and two-thread ratios of the median rates `((scene, N, threads), rate)`, as
-/// markdown bullets and as `scaling …`/`speedup …` lines.
-fn ratios(medians: &[((&str, usize, usize), f64)]) -> (Vec<String>, Vec<String>) {
-    let rate = |name: &str, n: usize, t: usize| {
+/// A scene's median: `((scene, N, threads), particle-steps/s, candidate pairs per grain)`.
+type Median<'a> = ((&'a str, usize, usize), f64, f64);
+
+/// The scaling and two-thread ratios of the median rates, as markdown bullets and as
+/// `scaling …`/`speedup …` lines. The scaling is also given per candidate pair: a small bed has
+/// more grains at its walls and so fewer pairs per grain.
+fn ratios(medians: &[Median]) -> (Vec<String>, Vec<String>) {
+    let find = |name: &str, n: usize, t: usize| {
         medians
             .iter()
-            .find(|((s, m, u), _)| *s == name && *m == n && *u == t)
-            .map(|(_, r)| *r)
+            .find(|((s, m, u), _, _)| *s == name && *m == n && *u == t)
+            .map(|(_, r, c)| (*r, *c))
     };
+    let rate = |name: &str, n: usize, t: usize| find(name, n, t).map(|(r, _)| r);
     let (mut out, mut lines) = (vec![], vec![]);
-    let mut names: Vec<&str> = medians.iter().map(|((s, _, _), _)| *s).collect();
+    let mut names: Vec<&str> = medians.iter().map(|((s, _, _), _, _)| *s).collect();
     names.dedup();
-    let mut sizes: Vec<usize> = medians.iter().map(|((_, n, _), _)| *n).collect();
+    let mut sizes: Vec<usize> = medians.iter().map(|((_, n, _), _, _)| *n).collect();
     sizes.sort_unstable();
     sizes.dedup();
-    let mut threads: Vec<usize> = medians.iter().map(|((_, _, t), _)| *t).collect();
+    let mut threads: Vec<usize> = medians.iter().map(|((_, _, t), _, _)| *t).collect();
     threads.sort_unstable();
     threads.dedup();
     for name in &names {
@@ -456,15 +461,18 @@ fn ratios(medians: &[((&str, usize, usize), f64)]) -> (Vec<String>, Vec<String>)
             && lo != hi
         {
             for &t in &threads {
-                if let (Some(a), Some(b)) = (rate(name, lo, t), rate(name, hi, t)) {
-                    // Cost per particle-step is the inverse rate.
+                if let (Some((a, ca)), Some((b, cb))) = (find(name, lo, t), find(name, hi, t)) {
+                    // Cost per particle-step is the inverse rate; per pair, the inverse of
+                    // rate × pairs per grain.
                     let ratio = a / b;
+                    let per_pair = (a * ca) / (b * cb);
                     out.push(format!(
-                        "- {name}, {t} thread(s): cost per particle-step at {hi} grains / at {lo}: {ratio:.2} ({:+.0} %)",
-                        (ratio - 1.0) * 100.0
+                        "- {name}, {t} thread(s): cost per particle-step at {hi} grains / at {lo}: {ratio:.2} ({:+.0} %); per candidate pair {per_pair:.2} ({:+.0} %)",
+                        (ratio - 1.0) * 100.0,
+                        (per_pair - 1.0) * 100.0
                     ));
                     lines.push(format!(
-                        "scaling scene={name} threads={t} n_small={lo} n_large={hi} cost_ratio={ratio:.3}"
+                        "scaling scene={name} threads={t} n_small={lo} n_large={hi} cost_ratio={ratio:.3} cost_ratio_per_pair={per_pair:.3}"
                     ));
                 }
             }
@@ -493,15 +501,16 @@ mod tests {
     fn scaling_is_the_cost_ratio_and_speedup_the_rate_ratio() {
         // Cost per particle-step is 1/rate: 2e6 at 2k and 1.6e6 at 50k is +25 %.
         let medians = [
-            (("spheres", 2000, 1), 2.0e6),
-            (("spheres", 2000, 2), 3.0e6),
-            (("spheres", 50000, 1), 1.6e6),
-            (("spheres", 50000, 2), 3.2e6),
+            (("spheres", 2000, 1), 2.0e6, 2.5),
+            (("spheres", 2000, 2), 3.0e6, 2.5),
+            (("spheres", 50000, 1), 1.6e6, 3.125),
+            (("spheres", 50000, 2), 3.2e6, 3.125),
         ];
         let (bullets, lines) = ratios(&medians);
         assert!(
             lines.contains(
-                &"scaling scene=spheres threads=1 n_small=2000 n_large=50000 cost_ratio=1.250"
+                // Per pair: 1/(2e6 · 2.5) at 2k and 1/(1.6e6 · 3.125) at 50k, the same cost.
+                &"scaling scene=spheres threads=1 n_small=2000 n_large=50000 cost_ratio=1.250 cost_ratio_per_pair=1.000"
                     .to_string()
             ),
             "{lines:?}"
