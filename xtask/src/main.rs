@@ -5,8 +5,8 @@
 //! * `cargo xtask fuzz-geometry [--pairs N] [--seed S]` — random contact pairs with aspect ratios
 //!   up to 20:1: no panic, no NaN; prints non-convergence rates and iteration distributions.
 //! * `cargo xtask bench [--scene spheres|ellipsoids] [--n N] [--threads T] [--steps S]
-//!   [--repeats R] [--tolerance RAD] [--settled] [--no-peer]` — whole-engine throughput in release mode
-//!   (`benches/src/bin/throughput.rs`), one `bench scene=… n=… threads=… particle_steps_per_s=…`
+//!   [--repeats R] [--tolerance RAD] [--settled] [--no-peer]` — whole-engine throughput in
+//!   release mode (`benches/src/bin/throughput.rs`), one `bench scene=… n=… threads=… particle_steps_per_s=…`
 //!   line per scene (the median of R rounds), a markdown table, and the scaling and two-thread
 //!   ratios of the medians. A complete set (no selection; or `--settled [--n N]`) runs 3 rounds
 //!   unless told otherwise and writes its table into docs/performance.md; with liggghts
@@ -45,8 +45,8 @@ enum Task {
     /// Whole-engine throughput (particle-steps per second) on dense beds, release build.
     Bench {
         /// Arguments passed on: --scene spheres|ellipsoids, --n N, --threads T, --steps S,
-        /// --repeats R, --tolerance RAD, --settled, --records, --no-peer; or --peer [--n N] [--steps S] [--repeats R] for the
-        /// side-by-side run against LIGGGHTS.
+        /// --repeats R, --tolerance RAD, --settled, --records, --no-peer; or --peer [--n N]
+        /// [--steps S] [--repeats R] for the side-by-side run against LIGGGHTS.
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
     },
