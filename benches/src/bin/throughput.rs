@@ -83,8 +83,9 @@ fn scene(ellipsoids: bool, n: usize) -> Simulation {
 }
 
 /// A deposited bed: `n` grains rained from a lattice into a square open box and settled under
-/// gravity at a softened modulus (E = 1e7 Pa, Δt = 1e-5 s; the cost per step does not depend on
-/// the modulus, only the step does). Cached as a checkpoint under `target/beds/` for reuse.
+/// gravity at a softened modulus (E = 1e7 Pa up to 10k grains, 1e7·(N/10⁴)^⅓ Pa above; Δt =
+/// 1e-5 s; the cost per step does not depend on the modulus, only the step does), and timed at
+/// those settings. Cached as a checkpoint under `target/beds/` for reuse.
 fn settled(ellipsoids: bool, n: usize) -> Simulation {
     use micromorph_dem::{BedSpec, Gradation, lattice_bed, rng::Rng, settle};
     let gradation = if ellipsoids {
@@ -106,7 +107,11 @@ fn settled(ellipsoids: bool, n: usize) -> Simulation {
     // Box side for a bed about as tall as it is wide (the peer's 61 mm for 5000 spheres).
     let side = 0.061 * (n as f64 / 5000.0).cbrt();
     let mut config = scene(ellipsoids, 8).config;
-    config.materials = vec![Material::new(1e7, 0.25, 2650.0).unwrap()];
+    // Softened, but stiff enough that the impacts of the rain stay inside the watchdog's
+    // 0.3 ℓ: the fall height grows as N^⅓, the impact overlap as (v²/E)^⅖, so E grows as N^⅓
+    // beyond 10k grains (at 1e7 Pa the 50k ellipsoid rain stopped at an overlap of 0.302 ℓ).
+    let young = 1e7 * (n as f64 / 10_000.0).cbrt().max(1.0);
+    config.materials = vec![Material::new(young, 0.25, 2650.0).unwrap()];
     config.dt = 1e-5;
     config.damping_ratio = 0.3;
     config.reorder_every = 10;
@@ -223,7 +228,7 @@ fn timed(sim: &mut Simulation, warmup: usize, steps: usize, all_records: bool) -
     for _ in 0..warmup {
         sim.step().unwrap();
     }
-    let n = sim.grains.len();
+    let n = sim.grains().len();
     let solves0 = sim.stats.solves;
     let times0 = sim.phase_times();
     let start = Instant::now();
@@ -324,12 +329,12 @@ fn main() {
             .unwrap();
         pool.install(|| {
             let mut sim = peer_bed(&path);
-            let n = sim.grains.len();
+            let n = sim.grains().len();
             // The peer's 200 untimed warm-up steps.
             let run = timed(&mut sim, 200, steps, false);
             let pairs = run.grain_contacts;
             let max_speed = sim
-                .grains
+                .grains()
                 .body
                 .iter()
                 .map(|b| b.velocity.length())

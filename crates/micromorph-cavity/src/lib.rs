@@ -56,7 +56,7 @@ impl Cavity {
     pub fn launch(&self, sim: &mut Simulation) -> Result<usize, DemError> {
         self.validate()?;
         let mut n = 0;
-        for b in &mut sim.grains.body {
+        for b in &mut sim.grains_mut().body {
             let r = b.position - self.centre;
             if r.length() < self.radius {
                 b.velocity = r.try_normalize().unwrap_or(DVec3::Z) * self.speed;
@@ -102,10 +102,10 @@ mod tests {
             radius: 4e-3,
             speed: 1.5,
         };
-        let before: Vec<DVec3> = sim.grains.body.iter().map(|b| b.velocity).collect();
+        let before: Vec<DVec3> = sim.grains().body.iter().map(|b| b.velocity).collect();
         let n = c.launch(&mut sim).unwrap();
         let mut inside = 0;
-        for (b, v0) in sim.grains.body.iter().zip(&before) {
+        for (b, v0) in sim.grains().body.iter().zip(&before) {
             let r = b.position - c.centre;
             if r.length() < c.radius {
                 inside += 1;
@@ -117,8 +117,8 @@ mod tests {
         }
         assert_eq!(n, inside);
         let height = |s: &Simulation| {
-            let m: f64 = s.grains.body.iter().map(|b| b.mass).sum();
-            s.grains
+            let m: f64 = s.grains().body.iter().map(|b| b.mass).sum();
+            s.grains()
                 .body
                 .iter()
                 .map(|b| b.mass * b.position.z)

@@ -7,7 +7,7 @@ use micromorph_contact::{
     torque_about,
 };
 use micromorph_geometry::{
-    ContactStatus, Ellipsoid, ellipsoid_ellipsoid, ellipsoid_plane, separated_along,
+    ContactStatus, Ellipsoid, ellipsoid_ellipsoid, ellipsoid_plane, separated_along, sphere_sphere,
 };
 use micromorph_integrator::RigidBody;
 use rayon::prelude::*;
@@ -180,6 +180,7 @@ struct GrainTotals {
 }
 
 /// What [`prepare`] found.
+#[derive(Clone, Copy, Debug)]
 struct Prepared {
     /// Some grain cannot be a shape (a non-finite pose or invalid semi-axes).
     invalid: bool,
@@ -193,15 +194,11 @@ struct Prepared {
 /// grain's displacement against the Verlet skin, so the bodies are read once per step.
 fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64) -> Prepared {
     let n = grains.len();
-    let placeholder = Ellipsoid::sphere(DVec3::ZERO, 1.0).expect("unit sphere");
     let invalid = AtomicBool::new(false);
     let stale = verlet.stale(n);
     let moved = AtomicBool::new(false);
     let reference = verlet.reference_positions();
-    scratch.shapes.resize(n, placeholder);
-    scratch.motions.resize(n, BodyMotion::default());
-    scratch.masses.resize(n, 0.0);
-    scratch.gravity_on.resize(n, false);
+    scratch.resize_prepared(n);
     grains
         .body
         .par_iter()
@@ -212,20 +209,21 @@ fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64)
         .zip(scratch.gravity_on.par_iter_mut())
         .enumerate()
         .for_each(|(k, (((((b, a), shape), motion), mass), gravity))| {
-            *shape = Ellipsoid::new(b.position, b.orientation, *a).unwrap_or_else(|_| {
+            let (bad, far) = prepare_grain(
+                b,
+                *a,
+                (!stale).then(|| reference[k]),
+                verlet,
+                dt,
+                shape,
+                motion,
+            );
+            if bad {
                 invalid.store(true, Ordering::Relaxed);
-                placeholder
-            });
-            if !stale && verlet.moved_beyond_skin(b.position, reference[k]) {
+            }
+            if far {
                 moved.store(true, Ordering::Relaxed);
             }
-            *motion = BodyMotion {
-                centre: b.position,
-                velocity_half: b.velocity,
-                angular_velocity_half: b.angular_velocity,
-                velocity: b.velocity_now(dt),
-                angular_velocity: b.angular_velocity_now(dt),
-            };
             *mass = b.mass;
             *gravity = b.flags.gravity;
         });
@@ -233,6 +231,39 @@ fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64)
         invalid: invalid.load(Ordering::Relaxed),
         rebuild: stale || moved.load(Ordering::Relaxed),
     }
+}
+
+/// One grain's part of [`prepare`]: writes its shape (a unit-sphere placeholder when the pose
+/// cannot be one) and motion, and returns (invalid, moved beyond the skin from `reference`).
+#[inline(always)]
+fn prepare_grain(
+    b: &RigidBody,
+    a: DVec3,
+    reference: Option<DVec3>,
+    verlet: &VerletList,
+    dt: f64,
+    shape: &mut Ellipsoid,
+    motion: &mut BodyMotion,
+) -> (bool, bool) {
+    let mut invalid = false;
+    *shape = Ellipsoid::new(b.position, b.orientation, a).unwrap_or_else(|_| {
+        invalid = true;
+        placeholder_shape()
+    });
+    let moved = reference.is_some_and(|r| verlet.moved_beyond_skin(b.position, r));
+    *motion = BodyMotion {
+        centre: b.position,
+        velocity_half: b.velocity,
+        angular_velocity_half: b.angular_velocity,
+        velocity: b.velocity_now(dt),
+        angular_velocity: b.angular_velocity_now(dt),
+    };
+    (invalid, moved)
+}
+
+/// The shape that stands in for a grain whose pose is not a shape (the step stops on it).
+fn placeholder_shape() -> Ellipsoid {
+    Ellipsoid::sphere(DVec3::ZERO, 1.0).expect("unit sphere")
 }
 
 /// Buffers reused from step to step (never part of the state: checkpoints skip them). Fresh
@@ -251,6 +282,20 @@ struct Scratch {
     /// Force of each grain on each kinematic body (`bodies.len()` per grain, at least one slot).
     body_force: Vec<DVec3>,
     ext_records: Vec<Option<ContactRecord>>,
+    /// The next step's [`prepare`], done by the integration pass of the last step while it
+    /// held each body, for the time step it was done at (`None` once anything it read may
+    /// have changed).
+    next: Option<(f64, Prepared)>,
+}
+
+impl Scratch {
+    /// Sizes the buffers [`prepare`] writes for `n` grains.
+    fn resize_prepared(&mut self, n: usize) {
+        self.shapes.resize(n, placeholder_shape());
+        self.motions.resize(n, BodyMotion::default());
+        self.masses.resize(n, 0.0);
+        self.gravity_on.resize(n, false);
+    }
 }
 
 /// A DEM simulation of ellipsoidal grains.
@@ -258,8 +303,9 @@ struct Scratch {
 pub struct Simulation {
     /// Settings.
     pub config: EngineConfig,
-    /// The grains.
-    pub grains: Grains,
+    /// The grains: read with [`Simulation::grains`], changed between steps through
+    /// [`Simulation::grains_mut`].
+    pub(crate) grains: Grains,
     /// Plane walls.
     pub walls: Vec<Wall>,
     /// Kinematic bodies (the pile).
@@ -399,6 +445,25 @@ impl Simulation {
         Ok(sim)
     }
 
+    /// The grains (ids, semi-axes, materials and dynamic state, in the store's current order).
+    pub fn grains(&self) -> &Grains {
+        &self.grains
+    }
+
+    /// The grains, to change between steps (positions, velocities, orientations, flags). The
+    /// shapes and motions the last step prepared for the next one are dropped, so the next step
+    /// sees every change. The number of grains must not change (the next step refuses it).
+    pub fn grains_mut(&mut self) -> &mut Grains {
+        self.forget_prepared();
+        &mut self.grains
+    }
+
+    /// Drops the shapes and motions prepared for the next step (anything they were made from
+    /// may have changed).
+    fn forget_prepared(&mut self) {
+        self.scratch.next = None;
+    }
+
     /// Refuses a start with overlaps beyond the watchdog limit (they would explode at once).
     fn check_initial_overlaps(&mut self) -> Result<(), DemError> {
         let positions: Vec<DVec3> = self.grains.body.iter().map(|b| b.position).collect();
@@ -459,6 +524,7 @@ impl Simulation {
     /// the skin changes.
     pub fn set_config(&mut self, config: EngineConfig) -> Result<(), DemError> {
         config.validate()?;
+        self.forget_prepared();
         let nm = config.materials.len();
         let used = self.grains.material.iter().copied();
         let used = used.chain(self.walls.iter().map(|w| w.material));
@@ -568,6 +634,7 @@ impl Simulation {
     /// deterministic) and permutes every per-grain array and the pair list with its histories to
     /// match. Ids do not change.
     pub fn reorder_by_cell(&mut self) {
+        self.forget_prepared();
         let n = self.grains.len();
         if n < 2 {
             return;
@@ -753,7 +820,10 @@ impl Simulation {
             }
         }
         // 2. Shapes of this step, and whether the pair list is due for a rebuild (one pass).
-        let mut prepared = prepare(&self.grains, &self.verlet, scratch, dt);
+        let mut prepared = match scratch.next.take() {
+            Some((at, p)) if at == dt && scratch.shapes.len() == n => p,
+            _ => prepare(&self.grains, &self.verlet, scratch, dt),
+        };
         // A grain that cannot be a shape (a non-finite pose) stops the step before anything
         // else reads it or reorders it, and the lowest such index is reported, as a serial
         // scan would.
@@ -824,7 +894,14 @@ impl Simulation {
                 return (r, None);
             }
             let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
-            let geom = ellipsoid_ellipsoid(&shapes[i], &shapes[j], warm, &cfg.solver);
+            let (si, sj) = (&shapes[i], &shapes[j]);
+            // Two spheres: the closed form inline, so that its unused outputs (the curvature
+            // tensors) are never built (the same bits as through `ellipsoid_ellipsoid`).
+            let geom = if si.is_sphere() && sj.is_sphere() {
+                sphere_sphere(si.center(), si.semi_axes().x, sj.center(), sj.semi_axes().x)
+            } else {
+                ellipsoid_ellipsoid(si, sj, warm, &cfg.solver)
+            };
             let status = Some((geom.status, geom.iterations));
             if !geom.overlaps() {
                 reset(h);
@@ -1227,37 +1304,73 @@ impl Simulation {
         let alpha = cfg.background_damping;
         // Fixed chunks again (see the grain loads above): each chunk integrates its grains and
         // sums their energies in index order.
-        let parts: Vec<[f64; 4]> = self
+        let stale = self.verlet.stale(n);
+        let verlet = &self.verlet;
+        let reference = verlet.reference_positions();
+        let (shapes, motions) = (&mut scratch.shapes, &mut scratch.motions);
+        let (masses, gravity_on) = (&mut scratch.masses, &mut scratch.gravity_on);
+        let parts: Vec<([f64; 4], bool, bool)> = self
             .grains
             .body
             .par_chunks_mut(GRAIN_CHUNK)
-            .zip(loads.par_chunks(GRAIN_CHUNK))
-            .map(|(bodies, loads)| {
-                let mut a = [0.0; 4];
-                for (b, s) in bodies.iter_mut().zip(loads) {
-                    if first {
-                        b.start_half_step(s.force, s.torque, gravity, dt);
+            .zip(scratch.loads.par_chunks(GRAIN_CHUNK))
+            .zip(self.grains.semi_axes.par_chunks(GRAIN_CHUNK))
+            .zip(shapes.par_chunks_mut(GRAIN_CHUNK))
+            .zip(motions.par_chunks_mut(GRAIN_CHUNK))
+            .zip(masses.par_chunks_mut(GRAIN_CHUNK))
+            .zip(gravity_on.par_chunks_mut(GRAIN_CHUNK))
+            .enumerate()
+            .map(
+                |(c, ((((((bodies, loads), axes), shapes), motions), masses), gravity_on))| {
+                    let mut a = [0.0; 4];
+                    let (mut invalid, mut moved) = (false, false);
+                    for (k, (b, s)) in bodies.iter_mut().zip(loads).enumerate() {
+                        if first {
+                            b.start_half_step(s.force, s.torque, gravity, dt);
+                        }
+                        let (v0, l0) = (b.velocity, b.angular_momentum_world);
+                        b.step(s.force, s.torque, gravity, dt, alpha);
+                        // Full-step velocity at n = mean of the half steps around it.
+                        let v = 0.5 * (v0 + b.velocity);
+                        let l = 0.5 * (l0 + b.angular_momentum_world);
+                        let w = if b.flags.rotation {
+                            b.angular_velocity_of(l)
+                        } else {
+                            DVec3::ZERO
+                        };
+                        a[0] += 0.5 * b.mass * v.length_squared();
+                        a[1] += 0.5 * w.dot(l);
+                        a[2] += alpha * dt * (b.mass * v.length_squared() + w.dot(l));
+                        a[3] += -b.mass * gravity.dot(b.position - b.velocity * dt);
+                        // The next step's shape and motion while the body is at hand.
+                        let g = c * GRAIN_CHUNK + k;
+                        let (bad, far) = prepare_grain(
+                            b,
+                            axes[k],
+                            (!stale).then(|| reference[g]),
+                            verlet,
+                            dt,
+                            &mut shapes[k],
+                            &mut motions[k],
+                        );
+                        invalid |= bad;
+                        moved |= far;
+                        masses[k] = b.mass;
+                        gravity_on[k] = b.flags.gravity;
                     }
-                    let (v0, l0) = (b.velocity, b.angular_momentum_world);
-                    b.step(s.force, s.torque, gravity, dt, alpha);
-                    // Full-step velocity at n = mean of the half steps around it.
-                    let v = 0.5 * (v0 + b.velocity);
-                    let l = 0.5 * (l0 + b.angular_momentum_world);
-                    let w = if b.flags.rotation {
-                        b.angular_velocity_of(l)
-                    } else {
-                        DVec3::ZERO
-                    };
-                    a[0] += 0.5 * b.mass * v.length_squared();
-                    a[1] += 0.5 * w.dot(l);
-                    a[2] += alpha * dt * (b.mass * v.length_squared() + w.dot(l));
-                    a[3] += -b.mass * gravity.dot(b.position - b.velocity * dt);
-                }
-                a
-            })
+                    (a, invalid, moved)
+                },
+            )
             .collect();
+        scratch.next = Some((
+            dt,
+            Prepared {
+                invalid: parts.iter().any(|p| p.1),
+                rebuild: stale || parts.iter().any(|p| p.2),
+            },
+        ));
         let mut sum = [0.0; 4];
-        for a in &parts {
+        for (a, _, _) in &parts {
             for (s, x) in sum.iter_mut().zip(a) {
                 *s += x;
             }
@@ -1293,6 +1406,7 @@ impl Simulation {
                 "contact histories do not match the pair list".into(),
             ));
         }
+        self.forget_prepared();
         self.verlet = verlet;
         self.pair_hist = pair_hist;
         self.ext_hist = ext_hist;
@@ -1307,7 +1421,7 @@ impl Simulation {
     }
 
     /// Refuses a particle store whose arrays no longer match (grains pushed or removed through
-    /// the public fields after construction): the per-grain state of the contacts would be
+    /// `grains_mut` after construction): the per-grain state of the contacts would be
     /// misaligned, so the step stops instead of pairing grains with the wrong histories.
     fn check_store(&self, n: usize) -> Result<(), DemError> {
         let g = &self.grains;

@@ -198,7 +198,7 @@ fn undamped_drop_and_bounce_conserves_energy() {
     let mut sim = single_grain(1.5e-3, 0.0, DQuat::IDENTITY);
     sim.step().unwrap();
     let e0 = sim.energy.total();
-    let drop = 9.81 * sim.grains.body[0].mass * 0.3e-3; // potential released before impact
+    let drop = 9.81 * sim.grains().body[0].mass * 0.3e-3; // potential released before impact
     let mut worst: f64 = 0.0;
     let mut bounced = false;
     for _ in 0..40_000 {
@@ -254,7 +254,7 @@ fn static_bed_rests_on_its_walls_with_its_weight() {
     sim.config.background_damping = 200.0;
     run(&mut sim, 40_000);
     let vmax = sim
-        .grains
+        .grains()
         .body
         .iter()
         .map(|b| b.velocity.length())
@@ -273,7 +273,7 @@ fn static_bed_rests_on_its_walls_with_its_weight() {
         .filter(|c| matches!(c.partner, micromorph_dem::Partner::Wall(_)))
         .map(|c| c.force)
         .sum();
-    let weight: f64 = sim.grains.body.iter().map(|b| b.mass * 9.81).sum();
+    let weight: f64 = sim.grains().body.iter().map(|b| b.mass * 9.81).sum();
     assert!(
         (walls.z / weight - 1.0).abs() < 1e-3,
         "walls carry {} N of {} N",
@@ -401,7 +401,7 @@ fn watchdog_stops_an_explosion_with_a_diagnosis() {
         msg.contains("grains 1 and 2") && msg.contains("overlap"),
         "{msg}"
     );
-    assert!(sim.grains.body.iter().all(|b| b.position.is_finite()));
+    assert!(sim.grains().body.iter().all(|b| b.position.is_finite()));
     // The stopped state checkpoints and reads back (for inspection or a resume at a smaller Δt).
     let bytes = sim.checkpoint_bytes();
     let back = Simulation::from_checkpoint(sim.config.clone(), &bytes).unwrap();
@@ -414,28 +414,28 @@ fn a_non_finite_pose_stops_the_step_naming_the_grain() {
     // any force is computed, names the lowest bad grain, and leaves the rest untouched.
     let mut sim = bed(50, 0.02, config(1e-6, 1e8, 0.3, 0.0), 3);
     run(&mut sim, 5);
-    let before = sim.grains.clone();
+    let before = sim.grains().clone();
     let (k, later) = (17, 31);
-    sim.grains.body[k].position.y = f64::NAN;
-    sim.grains.body[later].orientation = DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+    sim.grains_mut().body[k].position.y = f64::NAN;
+    sim.grains_mut().body[later].orientation = DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0);
     let msg = sim
         .step()
         .expect_err("a NaN centre must stop the step")
         .to_string();
-    let id = sim.grains.id[k];
+    let id = sim.grains().id[k];
     assert!(msg.contains(&format!("grain {id}:")), "{msg}");
     assert!(msg.contains("center"), "{msg}");
     assert_eq!(sim.step, 5);
     for g in (0..50).filter(|&g| g != k && g != later) {
-        assert_eq!(sim.grains.body[g], before.body[g]);
+        assert_eq!(sim.grains().body[g], before.body[g]);
     }
     // With the centre repaired, the zero quaternion of the later grain is the one named.
-    sim.grains.body[k].position = before.body[k].position;
+    sim.grains_mut().body[k].position = before.body[k].position;
     let msg = sim
         .step()
         .expect_err("a zero quaternion must stop the step")
         .to_string();
-    let id = sim.grains.id[later];
+    let id = sim.grains().id[later];
     assert!(msg.contains(&format!("grain {id}:")), "{msg}");
 }
 
@@ -445,9 +445,9 @@ fn grains_added_after_construction_are_refused() {
     // public store afterwards would be paired with another grain's histories.
     let mut sim = bed(20, 0.02, config(1e-6, 1e8, 0.3, 0.0), 4);
     run(&mut sim, 2);
-    let b = sim.grains.body[0];
-    let a = sim.grains.semi_axes[0];
-    sim.grains.push(999, a, 0, b);
+    let b = sim.grains().body[0];
+    let a = sim.grains().semi_axes[0];
+    sim.grains_mut().push(999, a, 0, b);
     let msg = sim
         .step()
         .expect_err("a grown store must be refused")
@@ -456,6 +456,44 @@ fn grains_added_after_construction_are_refused() {
         msg.contains("21 ids") && msg.contains("Simulation::new"),
         "{msg}"
     );
+}
+
+#[test]
+fn a_change_through_grains_mut_is_seen_by_the_next_step() {
+    // Each step prepares the next one's shapes and motions while it integrates; a grain moved
+    // between steps must drop them. Two ellipsoids 3 skins apart (no candidate pair); grain 1
+    // is then moved to overlap grain 0 by 1 µm along x, which the next step must find.
+    let axes = DVec3::new(2e-3, 1.6e-3, 1.2e-3);
+    let mut grains = Grains::default();
+    for (id, x) in [(0, 0.0), (1, 4e-3 + 6e-4)] {
+        let e = Ellipsoid::new(DVec3::new(x, 0.0, 0.0), DQuat::IDENTITY, axes).unwrap();
+        let flags = BodyFlags::default();
+        let body = RigidBody::new(
+            e.center(),
+            e.orientation(),
+            e.mass(2650.0),
+            e.principal_inertia(2650.0),
+            flags,
+        );
+        grains.push(id, axes, 0, body);
+    }
+    let mut cfg = config(1e-6, 1e8, 0.0, 0.0);
+    cfg.gravity = DVec3::ZERO;
+    let mut sim = Simulation::new(cfg, grains, vec![], vec![], 1).unwrap();
+    run(&mut sim, 3);
+    assert!(sim.contacts().is_empty());
+    let overlap = 1e-6;
+    sim.grains_mut().body[1].position.x = 4e-3 - overlap;
+    sim.step().unwrap();
+    let contacts = sim.contacts();
+    assert_eq!(contacts.len(), 1, "the moved grain's contact was not seen");
+    // Two ellipsoids end to end along their major axes: the depth is the overlap of the tips.
+    assert!(
+        (contacts[0].depth - overlap).abs() < 1e-12,
+        "depth {} m, expected {overlap} m",
+        contacts[0].depth
+    );
+    assert!(sim.grains().body[1].velocity.x > 0.0, "no push apart");
 }
 
 #[test]
@@ -490,7 +528,7 @@ fn friction_per_material_pair_overrides_the_defaults() {
         };
         let mut sim = Simulation::new(cfg, grains, vec![floor], vec![], 0).unwrap();
         run(&mut sim, 2000);
-        sim.grains.body[0].velocity.x
+        sim.grains().body[0].velocity.x
     };
     assert!(
         run_slide(None) < 0.0095,
@@ -543,10 +581,10 @@ fn reordering_by_cell_keeps_ids_and_physics() {
     run(&mut plain, 4000);
     run(&mut sorted, 4000);
     assert!(sorted.rebuilds() > 1);
-    assert_ne!(plain.grains.id, sorted.grains.id, "the order changed");
-    for (k, id) in sorted.grains.id.iter().enumerate() {
-        let j = plain.grains.id.iter().position(|x| x == id).unwrap();
-        let d = (sorted.grains.body[k].position - plain.grains.body[j].position).length();
+    assert_ne!(plain.grains().id, sorted.grains().id, "the order changed");
+    for (k, id) in sorted.grains().id.iter().enumerate() {
+        let j = plain.grains().id.iter().position(|x| x == id).unwrap();
+        let d = (sorted.grains().body[k].position - plain.grains().body[j].position).length();
         assert!(d < 1e-6, "grain {id} moved {d:e} m apart");
     }
     assert_eq!(plain.contacts().len(), sorted.contacts().len());

@@ -37,7 +37,7 @@ fn run(sim: &mut Simulation, steps: usize) -> Result<(), DemError> {
         sim.step()?;
     }
     assert!(
-        sim.grains
+        sim.grains()
             .body
             .iter()
             .all(|b| b.position.is_finite() && b.velocity.is_finite())
@@ -105,14 +105,14 @@ fn cavity_impact_speed_at_the_paper_step_is_refused_with_the_margins() {
     sim.step().unwrap();
     let e0 = sim.energy.total();
     run(&mut sim, 4000).unwrap();
-    let ke0 = 2.0 * 0.5 * sim.grains.body[0].mass * 2.5 * 2.5;
+    let ke0 = 2.0 * 0.5 * sim.grains().body[0].mass * 2.5 * 2.5;
     assert!(
         (sim.energy.total() - e0).abs() < 1e-2 * ke0,
         "energy error {:e} of {ke0:e} J",
         sim.energy.total() - e0
     );
     assert!(
-        sim.grains.body[0].velocity.x < 0.0,
+        sim.grains().body[0].velocity.x < 0.0,
         "the grains bounced apart"
     );
 }
@@ -137,7 +137,7 @@ fn dense_beds_of_near_spheres_and_of_elongated_grains_stay_finite() {
                 .any(|c| matches!(c.partner, micromorph_dem::Partner::Grain(_)));
         }
         assert!(
-            sim.grains
+            sim.grains()
                 .body
                 .iter()
                 .all(|b| b.position.is_finite() && b.velocity.is_finite())
@@ -248,5 +248,5 @@ fn grain_trapped_between_the_pile_and_a_wall_is_stopped_with_a_diagnosis() {
         pushed > 0.0,
         "the grain pushed back on the pile before the stop (max {pushed} N)"
     );
-    assert!(sim.grains.body.iter().all(|b| b.position.is_finite()));
+    assert!(sim.grains().body.iter().all(|b| b.position.is_finite()));
 }

@@ -73,7 +73,7 @@ fn vtu_files_read_back_with_the_right_counts_and_tensors() {
     let contacts = dir.join("contacts.vtu");
     std::fs::write(&contacts, vtk::contacts_vtu(&sim)).unwrap();
     // The expected shape tensor of grain 1, row-major R·diag(a, b, c).
-    let r = glam::DMat3::from_quat(sim.grains.body[1].orientation);
+    let r = glam::DMat3::from_quat(sim.grains().body[1].orientation);
     let m = glam::DMat3::from_cols(r.x_axis * axes.x, r.y_axis * axes.y, r.z_axis * axes.z);
     let want: Vec<String> = m
         .transpose()

@@ -12,7 +12,7 @@
 //! let mut sim = demo::small_bed(60, 0.008, 0.05).build(demo::soft_config(0.5), 7).unwrap();
 //! settle(&mut sim, 20_000, 1e-10, 0.05).unwrap();
 //! let pile = Pile { axis: DVec2::ZERO, radius: 2e-3, half_length: 6e-3, speed: 0.25, gap: 5e-4 };
-//! let surface = surface_height(&sim.grains);
+//! let surface = surface_height(sim.grains());
 //! let k = pile.place(&mut sim, surface).unwrap();
 //! for _ in 0..400 {
 //!     sim.step().unwrap();
@@ -97,7 +97,7 @@ impl Pile {
         else {
             return nominal; // not a valid shape: add_body reports it
         };
-        let g = &sim.grains;
+        let g = sim.grains();
         // Grains whose bounding sphere reaches into the pile's vertical cylinder, with the tops
         // of those spheres.
         let under: Vec<(usize, f64)> = (0..g.len())
@@ -179,7 +179,7 @@ mod tests {
     #[test]
     fn pile_moves_at_its_speed_and_meets_resistance() {
         let mut sim = bed();
-        let surface = surface_height(&sim.grains);
+        let surface = surface_height(sim.grains());
         let p = pile();
         let k = p.place(&mut sim, surface).unwrap();
         let tip0 = Pile::tip_height(&sim, k);
@@ -215,23 +215,23 @@ mod tests {
     #[test]
     fn a_grain_above_the_surface_on_the_axis_lifts_the_start() {
         let mut sim = bed();
-        let surface = surface_height(&sim.grains);
+        let surface = surface_height(sim.grains());
         let p = pile();
         // The grain nearest the axis among the top ones, moved onto the axis just under the
         // nominal tip (so the pile there would hold it half inside).
-        let k = (0..sim.grains.len())
+        let k = (0..sim.grains().len())
             .max_by(|&a, &b| {
-                let z = |i: usize| sim.grains.body[i].position.z;
+                let z = |i: usize| sim.grains().body[i].position.z;
                 z(a).total_cmp(&z(b))
             })
             .unwrap();
-        let a = sim.grains.semi_axes[k];
-        sim.grains.body[k].position = DVec3::new(0.0, 0.0, surface + p.gap);
+        let a = sim.grains().semi_axes[k];
+        sim.grains_mut().body[k].position = DVec3::new(0.0, 0.0, surface + p.gap);
         let nominal =
             Ellipsoid::new(p.centre_at(surface + p.gap), DQuat::IDENTITY, p.semi_axes()).unwrap();
         let grain = Ellipsoid::new(
-            sim.grains.body[k].position,
-            sim.grains.body[k].orientation,
+            sim.grains().body[k].position,
+            sim.grains().body[k].orientation,
             a,
         )
         .unwrap();

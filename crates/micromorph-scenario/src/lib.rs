@@ -102,7 +102,7 @@ impl Snapshot {
     /// The records of the last step of `sim`.
     pub fn of(sim: &Simulation) -> Self {
         let dt = sim.config.dt;
-        let g = &sim.grains;
+        let g = sim.grains();
         let particles = g
             .body
             .iter()

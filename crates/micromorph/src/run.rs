@@ -130,7 +130,7 @@ fn start_stage(
     sim.time = 0.0;
     sim.energy.dissipated = 0.0;
     sim.energy.work_by_bodies = 0.0;
-    let surface = surface_height(&sim.grains);
+    let surface = surface_height(sim.grains());
     let d = &config.domain;
     let size = DVec3::from_array(d.size);
     let (lo, hi) = config.container();
@@ -177,10 +177,10 @@ fn start_stage(
                 speed: c.speed,
             };
             let cluster: Vec<u64> = sim
-                .grains
+                .grains()
                 .body
                 .iter()
-                .zip(&sim.grains.id)
+                .zip(&sim.grains().id)
                 .filter(|(b, _)| (b.position - cavity.centre).length() < cavity.radius)
                 .map(|(_, id)| *id)
                 .collect();
@@ -224,7 +224,7 @@ fn start_stage(
     }
     let check = check_time_step(
         &sim.config,
-        &sim.grains,
+        sim.grains(),
         impact,
         config.engine.allow_unstable_dt,
     )
@@ -260,7 +260,7 @@ fn scenario_row(sim: &Simulation, stage: &Stage) -> String {
             )
         }
         None => {
-            let g = &sim.grains;
+            let g = sim.grains();
             let centre = |filter: &dyn Fn(u64) -> bool| {
                 let (m, mz) = g
                     .body
@@ -471,7 +471,7 @@ fn thread_pool(config: &Config, opts: &RunOptions) -> anyhow::Result<rayon::Thre
 }
 
 fn finish(mut d: Driver, status: Status, steps: u64, wall: f64) -> anyhow::Result<RunSummary> {
-    let n = d.sim.grains.len();
+    let n = d.sim.grains().len();
     let rate = steps as f64 * n as f64 / wall.max(1e-9);
     let threads = rayon::current_num_threads();
     d.info.insert(
@@ -540,7 +540,7 @@ pub fn run(config: &Config, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         info.insert("seed".into(), json!(config.seed));
         info.insert("status".into(), json!("running"));
         let mut sim = bed::deposited_bed(config, opts, &out, &mut info)?;
-        info.insert("grains".into(), json!(sim.grains.len()));
+        info.insert("grains".into(), json!(sim.grains().len()));
         let stage = start_stage(config, &mut sim, &mut info)?;
         info.insert("surface_m".into(), json!(stage.surface));
         info.insert("launched".into(), json!(stage.launched));

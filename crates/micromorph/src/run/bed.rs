@@ -87,7 +87,7 @@ pub(super) fn deposited_bed(
         .build(engine.clone(), config.seed)
         .map_err(|e| anyhow::anyhow!("bed: {e}"))?;
     let top = sim
-        .grains
+        .grains()
         .body
         .iter()
         .map(|b| b.position.z)
@@ -95,7 +95,7 @@ pub(super) fn deposited_bed(
     let impact = (config.bed.start_speed.powi(2) + 2.0 * 9.81 * top).sqrt();
     let check = check_time_step(
         &engine,
-        &sim.grains,
+        sim.grains(),
         impact,
         config.engine.allow_unstable_dt,
     )
@@ -127,12 +127,12 @@ pub(super) fn deposited_bed(
             if done >= fall_steps && config.deposit.spin_damping > 0.0 {
                 landed_at.get_or_insert(done);
                 let f = 1.0 / (1.0 + config.deposit.spin_damping * config.deposit.dt);
-                for b in &mut s.grains.body {
+                for b in &mut s.grains_mut().body {
                     b.angular_momentum_world *= f;
                     b.angular_velocity *= f;
                 }
             }
-            let n = s.grains.len().max(1) as f64;
+            let n = s.grains().len().max(1) as f64;
             let extra = format!(
                 ", mean kinetic {:.1e} J, unbalanced {:.3}",
                 (s.energy.kinetic + s.energy.rotational) / n,
@@ -169,7 +169,7 @@ pub(super) fn deposited_bed(
             "max_kinetic_J": report.max_kinetic,
             "unbalanced_force_ratio": report.unbalanced,
             "wall_s": wall,
-            "particle_steps_per_s": (report.steps as f64 * sim.grains.len() as f64) / wall.max(1e-9),
+            "particle_steps_per_s": (report.steps as f64 * sim.grains().len() as f64) / wall.max(1e-9),
         }),
     );
     info.insert("bed_cache_hit".into(), json!(false));
