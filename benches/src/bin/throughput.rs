@@ -83,9 +83,9 @@ fn scene(ellipsoids: bool, n: usize) -> Simulation {
 }
 
 /// A deposited bed: `n` grains rained from a lattice into a square open box and settled under
-/// gravity at a softened modulus (E = 1e7 Pa up to 10k grains, 1e7·(N/10⁴)^⅓ Pa above; Δt =
-/// 1e-5 s; the cost per step does not depend on the modulus, only the step does), and timed at
-/// those settings. Cached as a checkpoint under `target/beds/` for reuse.
+/// gravity at a softened modulus (E = 1e7 Pa, for ellipsoids above 10k grains 1e7·(N/10⁴)^⅓ Pa;
+/// Δt = 1e-5 s; the cost per step does not depend on the modulus, only the step does), and
+/// timed at those settings. Cached as a checkpoint under `target/beds/` for reuse.
 fn settled(ellipsoids: bool, n: usize) -> Simulation {
     use micromorph_dem::{BedSpec, Gradation, lattice_bed, rng::Rng, settle};
     let gradation = if ellipsoids {
@@ -107,10 +107,14 @@ fn settled(ellipsoids: bool, n: usize) -> Simulation {
     // Box side for a bed about as tall as it is wide (the peer's 61 mm for 5000 spheres).
     let side = 0.061 * (n as f64 / 5000.0).cbrt();
     let mut config = scene(ellipsoids, 8).config;
-    // Softened, but stiff enough that the impacts of the rain stay inside the watchdog's
-    // 0.3 ℓ: the fall height grows as N^⅓, the impact overlap as (v²/E)^⅖, so E grows as N^⅓
-    // beyond 10k grains (at 1e7 Pa the 50k ellipsoid rain stopped at an overlap of 0.302 ℓ).
-    let young = 1e7 * (n as f64 / 10_000.0).cbrt().max(1.0);
+    // Ellipsoids above 10k grains are stiffened as N^⅓: the fall height of the rain grows as
+    // N^⅓ and the impact overlap as (v²/E)^⅖, measured against the minor semi-axis (0.6 a); at
+    // 1e7 Pa the 50k ellipsoid rain stopped at an overlap of 0.302 ℓ (limit 0.3).
+    let young = if ellipsoids {
+        1e7 * (n as f64 / 10_000.0).cbrt().max(1.0)
+    } else {
+        1e7
+    };
     config.materials = vec![Material::new(young, 0.25, 2650.0).unwrap()];
     config.dt = 1e-5;
     config.damping_ratio = 0.3;
@@ -133,7 +137,10 @@ fn settled(ellipsoids: bool, n: usize) -> Simulation {
     let grains = lattice_bed(&spec, &mut Rng::new(7)).unwrap();
     let walls = open_box(DVec3::ZERO, top, 0).unwrap();
     let mut sim = Simulation::new(config, grains, walls, vec![], 7).unwrap();
-    let report = settle(&mut sim, 80_000, 1e-9, 0.05).unwrap();
+    let report = settle(&mut sim, 80_000, 1e-9, 0.05).unwrap_or_else(|e| {
+        eprintln!("throughput: depositing the {n}-grain {kind} bed failed: {e}");
+        std::process::exit(1);
+    });
     eprintln!("  deposited {n} {kind}: {report:?}");
     std::fs::create_dir_all("target/beds").unwrap();
     sim.write_checkpoint(&path).unwrap();

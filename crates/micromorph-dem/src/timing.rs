@@ -7,7 +7,9 @@ use std::time::Instant;
 /// built (or since [`PhaseTimes::default`] was stored back by the caller).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PhaseTimes {
-    /// Prescribed bodies, pose checks, reordering and the grain shapes of the step (s).
+    /// Prescribed bodies, pose checks, reordering, and the grain shapes of the step when the
+    /// last step's integration did not prepare them (the first step, after a change through
+    /// `grains_mut`, a reorder) (s).
     pub shapes: f64,
     /// Verlet-list checks and rebuilds with the history merge (s).
     pub broadphase: f64,
@@ -17,7 +19,7 @@ pub struct PhaseTimes {
     pub grains: f64,
     /// Energy and statistics reductions, the watchdog, contact records (s).
     pub reduce: f64,
-    /// Leapfrog integration and its energies (s).
+    /// Leapfrog integration and its energies, and the next step's shapes and motions (s).
     pub integrate: f64,
 }
 
