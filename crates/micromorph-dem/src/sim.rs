@@ -191,7 +191,8 @@ struct Prepared {
 /// One parallel pass over the bodies that writes everything the pair and grain loops read of
 /// them: the shape, the motion, and the mass and gravity flag packed apart (the pair loop would
 /// otherwise touch a whole rigid body's cache line for one number). The same pass checks each
-/// grain's displacement against the Verlet skin, so the bodies are read once per step.
+/// grain's displacement against the Verlet skin. Needed only when the last step's integration,
+/// which does the same per grain while it holds the body, did not (see `Scratch::next`).
 fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64) -> Prepared {
     let n = grains.len();
     let invalid = AtomicBool::new(false);
@@ -819,7 +820,8 @@ impl Simulation {
                 b.position += b.velocity * dt;
             }
         }
-        // 2. Shapes of this step, and whether the pair list is due for a rebuild (one pass).
+        // 2. Shapes of this step, and whether the pair list is due for a rebuild: written by the
+        // last step's integration, unless something they were made from has changed since.
         let mut prepared = match scratch.next.take() {
             Some((at, p)) if at == dt && scratch.shapes.len() == n => p,
             _ => prepare(&self.grains, &self.verlet, scratch, dt),
