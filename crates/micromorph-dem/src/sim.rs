@@ -7,7 +7,7 @@ use micromorph_contact::{
     torque_about,
 };
 use micromorph_geometry::{
-    ContactStatus, Ellipsoid, ellipsoid_ellipsoid, ellipsoid_plane, separated_along, sphere_sphere,
+    ContactStatus, Ellipsoid, ellipsoid_ellipsoid, ellipsoid_plane, separated_along,
 };
 use micromorph_integrator::RigidBody;
 use rayon::prelude::*;
@@ -896,14 +896,7 @@ impl Simulation {
                 return (r, None);
             }
             let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
-            let (si, sj) = (&shapes[i], &shapes[j]);
-            // Two spheres: the closed form inline, so that its unused outputs (the curvature
-            // tensors) are never built (the same bits as through `ellipsoid_ellipsoid`).
-            let geom = if si.is_sphere() && sj.is_sphere() {
-                sphere_sphere(si.center(), si.semi_axes().x, sj.center(), sj.semi_axes().x)
-            } else {
-                ellipsoid_ellipsoid(si, sj, warm, &cfg.solver)
-            };
+            let geom = ellipsoid_ellipsoid(&shapes[i], &shapes[j], warm, &cfg.solver);
             let status = Some((geom.status, geom.iterations));
             if !geom.overlaps() {
                 reset(h);

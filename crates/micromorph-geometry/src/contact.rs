@@ -237,16 +237,29 @@ pub fn separated_along(e1: &Ellipsoid, e2: &Ellipsoid, n: DVec3) -> bool {
 /// `warm_start` is the previous step's normal (from 1 to 2) for a persistent contact; `None`
 /// starts a new pair from the best of the centre line and the body axes. Exact spheres take the
 /// closed form [`sphere_sphere`](crate::sphere_sphere). Never panics; every field is finite.
-#[inline]
+#[inline(always)]
 pub fn ellipsoid_ellipsoid(
     e1: &Ellipsoid,
     e2: &Ellipsoid,
     warm_start: Option<DVec3>,
     options: &SolverOptions,
 ) -> ContactGeometry {
+    // The sphere test and closed form inline at the caller, so that what it does not read of
+    // the result (the curvature tensors) is never built; the solve stays out of line.
     if e1.is_sphere() && e2.is_sphere() {
         return crate::sphere_sphere(e1.center(), e1.semi_axes().x, e2.center(), e2.semi_axes().x);
     }
+    solve(e1, e2, warm_start, options)
+}
+
+/// The Newton solve of [`ellipsoid_ellipsoid`] for a pair that is not two spheres.
+#[inline]
+fn solve(
+    e1: &Ellipsoid,
+    e2: &Ellipsoid,
+    warm_start: Option<DVec3>,
+    options: &SolverOptions,
+) -> ContactGeometry {
     let c1 = e1.center();
     let d = e2.center() - c1;
     let m1 = e1.shape_matrix();
