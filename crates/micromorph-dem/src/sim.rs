@@ -216,8 +216,7 @@ fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64)
                 (!stale).then(|| reference[k]),
                 verlet,
                 dt,
-                shape,
-                motion,
+                (shape, motion, mass, gravity),
             );
             if bad {
                 invalid.store(true, Ordering::Relaxed);
@@ -225,8 +224,6 @@ fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64)
             if far {
                 moved.store(true, Ordering::Relaxed);
             }
-            *mass = b.mass;
-            *gravity = b.flags.gravity;
         });
     Prepared {
         invalid: invalid.load(Ordering::Relaxed),
@@ -235,7 +232,8 @@ fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64)
 }
 
 /// One grain's part of [`prepare`]: writes its shape (a unit-sphere placeholder when the pose
-/// cannot be one) and motion, and returns (invalid, moved beyond the skin from `reference`).
+/// cannot be one), motion, mass and gravity flag, and returns (invalid, moved beyond the skin
+/// from `reference`).
 #[inline(always)]
 fn prepare_grain(
     b: &RigidBody,
@@ -243,8 +241,7 @@ fn prepare_grain(
     reference: Option<DVec3>,
     verlet: &VerletList,
     dt: f64,
-    shape: &mut Ellipsoid,
-    motion: &mut BodyMotion,
+    (shape, motion, mass, gravity): (&mut Ellipsoid, &mut BodyMotion, &mut f64, &mut bool),
 ) -> (bool, bool) {
     let mut invalid = false;
     *shape = Ellipsoid::new(b.position, b.orientation, a).unwrap_or_else(|_| {
@@ -259,6 +256,8 @@ fn prepare_grain(
         velocity: b.velocity_now(dt),
         angular_velocity: b.angular_velocity_now(dt),
     };
+    *mass = b.mass;
+    *gravity = b.flags.gravity;
     (invalid, moved)
 }
 
@@ -1345,13 +1344,15 @@ impl Simulation {
                             (!stale).then(|| reference[g]),
                             verlet,
                             dt,
-                            &mut shapes[k],
-                            &mut motions[k],
+                            (
+                                &mut shapes[k],
+                                &mut motions[k],
+                                &mut masses[k],
+                                &mut gravity_on[k],
+                            ),
                         );
                         invalid |= bad;
                         moved |= far;
-                        masses[k] = b.mass;
-                        gravity_on[k] = b.flags.gravity;
                     }
                     (a, invalid, moved)
                 },
