@@ -5,7 +5,7 @@
 //! `--repeats R` times every scene R times, in R rounds over all scenes (so that a burst of
 //! outside load on a shared machine hits one round, not one scene), and reports the median
 //! round with the spread of all of them. `--tolerance RAD` sets the contact solver's angle
-//! tolerance of the timed steps (default: the kernel's 1e-10 rad; the beds are built and cached
+//! tolerance of the timed steps (default: the engine's 1e-6 rad, `SolverOptions::dem`; the beds are built and cached
 //! at the default either way; docs/accuracy.md). `--settled` times
 //! a deposited bed instead of the lattice (built once, cached under `target/beds/`). Contact
 //! records are written on one step in 100, as by a run that samples every 100 steps;
@@ -75,7 +75,7 @@ fn scene(ellipsoids: bool, n: usize) -> Simulation {
         damping_ratio: 0.05,
         background_damping: 0.0,
         skin: 0.5e-3,
-        solver: SolverOptions::default(),
+        solver: SolverOptions::dem(),
         max_overlap_ratio: 0.3,
         reorder_every: 0,
     };

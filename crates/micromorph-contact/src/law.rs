@@ -39,6 +39,7 @@ pub struct ContactHistory {
 /// velocities at half steps: the tangential spring integrates the mid-step velocity over the
 /// step, while the dashpot needs the velocity at the current time.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(align(64))]
 pub struct BodyMotion {
     /// Centre of mass now (m).
     pub centre: DVec3,
@@ -195,12 +196,30 @@ fn transport(history: &ContactHistory, n: DVec3, twist: f64) -> DVec3 {
             xi = xi * c + k.cross(xi) + k * (k.dot(xi) / (1.0 + c));
         }
         if twist != 0.0 {
-            let (s, co) = twist.sin_cos();
-            xi = xi * co + n.cross(xi) * s + n * (n.dot(xi) * (1.0 - co));
+            let (s, one_minus_cos) = sin_and_versine(twist);
+            xi = xi * (1.0 - one_minus_cos) + n.cross(xi) * s + n * (n.dot(xi) * one_minus_cos);
         }
         xi -= n * n.dot(xi); // round-off back into the plane
     }
     xi
+}
+
+/// `(sin x, 1 − cos x)`. A contact twists by ~1e-5 rad per step: below 1e-3 rad the Taylor
+/// series (cut after x⁵ and x⁶, whose next terms are < 1e-18 of the value) is exact to
+/// round-off and saves the libm call, which cost a few per cent of a sphere bed's step.
+#[inline]
+fn sin_and_versine(x: f64) -> (f64, f64) {
+    if x.abs() < 1e-3 {
+        let x2 = x * x;
+        (
+            x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0)),
+            0.5 * x2 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0)),
+        )
+    } else {
+        // 1 − cos x = sin²x / (1 + cos x) keeps its digits where the difference would cancel.
+        let (s, c) = x.sin_cos();
+        (s, if c > 0.0 { s * s / (1.0 + c) } else { 1.0 - c })
+    }
 }
 
 /// Evaluates `law` for one contact.
@@ -294,5 +313,32 @@ pub fn evaluate(
         sliding,
         elastic_energy: normal_energy + 0.5 * kt * xi.length_squared(),
         dissipated: damping_applied * approach * dt + slip_loss - restiffen,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sin_and_versine;
+
+    /// The series branch agrees with libm to round-off on both sides of its cut-off, and the
+    /// versine with `2 sin²(x/2)`, which keeps its digits where `1 − cos x` cancels.
+    #[test]
+    fn sin_and_versine_is_exact_to_round_off() {
+        for k in -1200..=300 {
+            let x = 10f64.powf(k as f64 / 100.0);
+            for x in [x, -x] {
+                let (s, v) = sin_and_versine(x);
+                let h = (0.5 * x).sin();
+                let exact_v = 2.0 * h * h;
+                assert!(
+                    (s - x.sin()).abs() <= 2.0 * f64::EPSILON * x.sin().abs(),
+                    "sin {x}"
+                );
+                assert!(
+                    (v - exact_v).abs() <= 4.0 * f64::EPSILON * exact_v,
+                    "versine {x}: {v} vs {exact_v}"
+                );
+            }
+        }
     }
 }

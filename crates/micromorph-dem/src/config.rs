@@ -28,7 +28,7 @@ pub struct EngineConfig {
     pub background_damping: f64,
     /// Verlet skin (m).
     pub skin: f64,
-    /// Contact-geometry solver options.
+    /// Contact-geometry solver options ([`SolverOptions::dem`] is what a DEM step needs).
     pub solver: SolverOptions,
     /// Watchdog: the run stops when an overlap exceeds this fraction of the grain's minor
     /// semi-axis.

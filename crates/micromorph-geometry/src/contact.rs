@@ -88,6 +88,23 @@ impl Default for SolverOptions {
 }
 
 impl SolverOptions {
+    /// Angle tolerance (rad) of [`SolverOptions::dem`].
+    pub const DEM_ANGLE_TOLERANCE: f64 = 1e-6;
+
+    /// The options of a DEM step (the engine's and the scenarios' default): the default's
+    /// with an angle tolerance of 1e-6 rad instead of 1e-10. A contact normal turns by
+    /// ~1e-5–1e-4 rad per step, and at 1e-6 rad the depth is still exact to ~1e-12 of the
+    /// minor semi-axis and the normal to ~1e-6 rad, while a warm solve often needs one Newton
+    /// step instead of two (≈ 20 % off a settled ellipsoid bed's step; docs/accuracy.md,
+    /// "The tolerance of a DEM run"). [`SolverOptions::default`] keeps the kernel's accuracy
+    /// contract, 1e-10 rad.
+    pub fn dem() -> Self {
+        SolverOptions {
+            angle_tolerance: Self::DEM_ANGLE_TOLERANCE,
+            ..Self::default()
+        }
+    }
+
     /// Options that resolve gaps exactly instead of stopping at the first separating direction.
     pub fn exact_gap() -> Self {
         SolverOptions {

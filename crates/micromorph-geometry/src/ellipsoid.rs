@@ -55,6 +55,7 @@ pub enum ShapeError {
 /// coordinates to world coordinates. The world shape matrix `M = R diag(a1², a2², a3²) Rᵀ` is
 /// cached, so the contact routines never recompute it: the surface is `(x−c)ᵀ M⁻¹ (x−c) = 1`.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(align(64))]
 pub struct Ellipsoid {
     center: DVec3,
     orientation: DQuat,

@@ -21,7 +21,7 @@ pub fn soft_config(damping_ratio: f64) -> EngineConfig {
         damping_ratio,
         background_damping: 0.0,
         skin: 2e-4,
-        solver: SolverOptions::default(),
+        solver: SolverOptions::dem(),
         max_overlap_ratio: 0.3,
         reorder_every: 0,
     }

@@ -223,9 +223,10 @@ pub struct EngineNumerics {
     #[serde(default = "defaults::reorder")]
     pub reorder_every: u64,
     /// Angle tolerance of the common-normal contact solve (rad): the solve stops when its
-    /// Newton step turns the normal by less. Default 1e-10 rad, the kernel's own; 1e-6 rad runs
-    /// a settled ellipsoid bed 19 % faster with depths still exact to 3e-12 of the minor
-    /// semi-axis (docs/accuracy.md, "The tolerance of a DEM run").
+    /// Newton step turns the normal by less. Default 1e-6 rad ([`SolverOptions::dem`]): depths
+    /// exact to 3e-12 of the minor semi-axis and a settled ellipsoid bed about 19 % faster
+    /// than at the kernel's own 1e-10 rad, which remains available (docs/accuracy.md, "The
+    /// tolerance of a DEM run").
     #[serde(default = "defaults::contact_angle_tolerance")]
     pub contact_angle_tolerance: f64,
     /// Run even when Δt exceeds the stability bound of the guard.
@@ -308,7 +309,7 @@ pub(crate) mod defaults {
         10
     }
     pub fn contact_angle_tolerance() -> f64 {
-        super::SolverOptions::default().angle_tolerance
+        super::SolverOptions::DEM_ANGLE_TOLERANCE
     }
     pub fn sample_every() -> u64 {
         100
@@ -529,7 +530,7 @@ impl Config {
             skin: self.skin(),
             solver: SolverOptions {
                 angle_tolerance: self.engine.contact_angle_tolerance,
-                ..SolverOptions::default()
+                ..SolverOptions::dem()
             },
             max_overlap_ratio: self.engine.max_overlap_ratio,
             reorder_every: self.engine.reorder_every,
@@ -869,13 +870,16 @@ mod tests {
                 "{bad}: {e}"
             );
         }
+        // The default is the DEM one; the kernel's own tolerance can be asked for.
+        let c = Config::parse(&preset("pile-quick.toml"), &[]).unwrap();
+        assert_eq!(c.drive_engine().solver.angle_tolerance, 1e-6);
         let c = Config::parse(
             &preset("pile-quick.toml"),
-            &["engine.contact_angle_tolerance=1e-6".into()],
+            &["engine.contact_angle_tolerance=1e-10".into()],
         )
         .unwrap();
-        assert_eq!(c.drive_engine().solver.angle_tolerance, 1e-6);
-        assert_eq!(c.deposit_engine().solver.angle_tolerance, 1e-6);
+        assert_eq!(c.drive_engine().solver.angle_tolerance, 1e-10);
+        assert_eq!(c.deposit_engine().solver.angle_tolerance, 1e-10);
     }
 
     #[test]
