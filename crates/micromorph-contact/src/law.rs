@@ -39,6 +39,8 @@ pub struct ContactHistory {
 /// velocities at half steps: the tangential spring integrates the mid-step velocity over the
 /// step, while the dashpot needs the velocity at the current time.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+// 120 bytes padded to two whole cache lines: a pair loop reading its partner's motion fills two
+// lines, never three.
 #[repr(align(64))]
 pub struct BodyMotion {
     /// Centre of mass now (m).

@@ -55,6 +55,8 @@ pub enum ShapeError {
 /// coordinates to world coordinates. The world shape matrix `M = R diag(a1², a2², a3²) Rᵀ` is
 /// cached, so the contact routines never recompute it: the surface is `(x−c)ᵀ M⁻¹ (x−c) = 1`.
 #[derive(Clone, Copy, Debug, PartialEq)]
+// 128 bytes on two whole cache lines rather than straddling three: a pair loop reads its
+// partner's shape from two line fills.
 #[repr(align(64))]
 pub struct Ellipsoid {
     center: DVec3,
