@@ -178,7 +178,8 @@ fn cavity_expansion_reproduces_the_papers_trends_and_resumes_exactly() {
     // rest. (σ keeps its ρℓ term, the gravity couple, which does not vanish in flight.) The
     // rebuild is checked against the end of the run below; the end is not compared here, since
     // how far the bed has re-compacted by then varies from one realisation of the chaotic
-    // throw to the next (a last-bit change of the contact solve moves it by a factor of two).
+    // throw to the next (moving the contact tolerance from 1e-10 to 1e-6 rad took it from
+    // passing such a comparison to failing it, with the throw itself unchanged).
     let throw: Vec<usize> = (1..n)
         .filter(|&k| contacts[k] < 0.2 * contacts_end)
         .collect();

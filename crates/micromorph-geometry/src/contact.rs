@@ -95,7 +95,7 @@ impl SolverOptions {
     /// with an angle tolerance of 1e-6 rad instead of 1e-10. A contact normal turns by
     /// ~1e-5–1e-4 rad per step, and at 1e-6 rad the depth is still exact to ~1e-12 of the
     /// minor semi-axis and the normal to ~1e-6 rad, while a warm solve often needs one Newton
-    /// step instead of two (≈ 20 % off a settled ellipsoid bed's step; docs/accuracy.md,
+    /// step instead of two (16–19 % faster on settled ellipsoid beds; docs/accuracy.md,
     /// "The tolerance of a DEM run"). [`SolverOptions::default`] keeps the kernel's accuracy
     /// contract, 1e-10 rad.
     pub fn dem() -> Self {

@@ -224,7 +224,7 @@ pub struct EngineNumerics {
     pub reorder_every: u64,
     /// Angle tolerance of the common-normal contact solve (rad): the solve stops when its
     /// Newton step turns the normal by less. Default 1e-6 rad ([`SolverOptions::dem`]): depths
-    /// exact to 3e-12 of the minor semi-axis and a settled ellipsoid bed about 19 % faster
+    /// exact to 3e-12 of the minor semi-axis and a settled ellipsoid bed 16–19 % faster
     /// than at the kernel's own 1e-10 rad, which remains available (docs/accuracy.md, "The
     /// tolerance of a DEM run").
     #[serde(default = "defaults::contact_angle_tolerance")]
