@@ -881,18 +881,31 @@ impl Simulation {
         let record = self.record_contacts;
         let solve = |&(i, j): &(u32, u32), h: &mut ContactHistory| {
             let (i, j) = (i as usize, j as usize);
-            // Not in contact: `h.point` holds the direction that separated the pair last
-            // time (the law reads it only in contact); while it still separates, the pair
-            // is rejected exactly without a solve.
-            if h.normal == DVec3::ZERO
-                && h.point != DVec3::ZERO
-                && separated_along(&shapes[i], &shapes[j], h.point)
-            {
-                let r = PairResult {
-                    status: Some((ContactStatus::Separated, 0)),
-                    ..Default::default()
-                };
-                return (r, None);
+            // Not in contact last step: most such pairs still are not, and are rejected
+            // exactly without a solve, first when their bounding spheres are apart (a margin of
+            // 1e-12 covers the round-off of the squares; read from the centres and semi-axes
+            // alone, one cache line of each shape), then along the direction that separated
+            // them last time, which `h.point` holds out of contact (the law reads it only in
+            // contact). Either gives the answer the solve would.
+            if h.normal == DVec3::ZERO {
+                let reach = shapes[i].bounding_radius() + shapes[j].bounding_radius();
+                let apart = shapes[i].center().distance_squared(shapes[j].center())
+                    > reach * reach * (1.0 + 1e-12);
+                if apart
+                    || (h.point != DVec3::ZERO && separated_along(&shapes[i], &shapes[j], h.point))
+                {
+                    // A history slot out of contact holds at most the separating direction.
+                    let status = if shapes[i].is_sphere() && shapes[j].is_sphere() {
+                        ContactStatus::ClosedForm
+                    } else {
+                        ContactStatus::Separated
+                    };
+                    let r = PairResult {
+                        status: Some((status, 0)),
+                        ..Default::default()
+                    };
+                    return (r, None);
+                }
             }
             let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
             let geom = ellipsoid_ellipsoid(&shapes[i], &shapes[j], warm, &cfg.solver);

@@ -11,7 +11,11 @@ use crate::{ContactGeometry, ContactStatus};
 pub fn sphere_sphere(c1: DVec3, r1: f64, c2: DVec3, r2: f64) -> ContactGeometry {
     let d = c2 - c1;
     let dist = d.length();
-    let normal = if dist > 0.0 { d / dist } else { DVec3::X };
+    let normal = if dist > 0.0 {
+        d * (1.0 / dist)
+    } else {
+        DVec3::X
+    };
     let rel1 = normal * r1;
     let rel2 = d - normal * r2;
     let p =

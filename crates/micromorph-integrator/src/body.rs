@@ -108,10 +108,10 @@ impl RigidBody {
     }
 
     /// The world angular velocity `I⁻¹(q) L` (rad/s) of a world angular momentum `l`
-    /// (kg m²/s) at the current orientation; `L / I` exactly for an isotropic body.
+    /// (kg m²/s) at the current orientation; `L · (1/I)` for an isotropic body.
     pub fn angular_velocity_of(&self, l: DVec3) -> DVec3 {
         if self.is_isotropic() {
-            l / self.inertia.x
+            l * (1.0 / self.inertia.x)
         } else {
             self.inverse_inertia_world() * l
         }
@@ -188,7 +188,7 @@ impl RigidBody {
             if self.is_isotropic() {
                 // A sphere: ω = L/I is constant over the free flight and the world L is
                 // unchanged, so one exact rotation in the world frame, no body-frame round trip.
-                self.angular_velocity = self.angular_momentum_world / self.inertia.x;
+                self.angular_velocity = self.angular_velocity_of(self.angular_momentum_world);
                 self.orientation = rotate_world(self.orientation, self.angular_velocity * dt);
             } else {
                 let mut l_body = self.orientation.inverse() * self.angular_momentum_world;

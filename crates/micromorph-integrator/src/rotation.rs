@@ -66,16 +66,36 @@ fn mul_axis(q: DQuat, axis: usize, s: f64, c: f64) -> DQuat {
 }
 
 /// Turns the orientation `q` (body to world) by the world rotation vector `phi` (rad: axis times
-/// angle), renormalised.
+/// angle), renormalised. A grain turns by far less than 0.02 rad per step: there the rotation
+/// quaternion is built from `|phi|²` by series (no root, no division; next terms below 3e-21
+/// relative) and a unit `q` is renormalised by one Newton step of `1/√(q·q)`, exact to
+/// round-off when `q·q` is within 1e-8 of one.
 #[inline]
 pub fn rotate_world(q: DQuat, phi: DVec3) -> DQuat {
-    let angle = phi.length();
-    if angle == 0.0 {
+    let theta2 = phi.length_squared();
+    if theta2 == 0.0 {
         return q;
     }
-    let (s, c) = half_angle_sin_cos(0.5 * angle);
-    let v = phi * (s / angle);
-    (DQuat::from_xyzw(v.x, v.y, v.z, c) * q).normalize()
+    let turned = if theta2 < 4e-4 {
+        // Half angle x = θ/2: sin x / x and cos x in x² = θ²/4.
+        let x2 = 0.25 * theta2;
+        let sinc = 1.0 - x2 * (1.0 / 6.0) * (1.0 - x2 * (1.0 / 20.0) * (1.0 - x2 * (1.0 / 42.0)));
+        let c = 1.0 - x2 * 0.5 * (1.0 - x2 * (1.0 / 12.0) * (1.0 - x2 * (1.0 / 30.0)));
+        let v = phi * (0.5 * sinc);
+        DQuat::from_xyzw(v.x, v.y, v.z, c) * q
+    } else {
+        let angle = theta2.sqrt();
+        let (s, c) = (0.5 * angle).sin_cos();
+        let v = phi * (s / angle);
+        DQuat::from_xyzw(v.x, v.y, v.z, c) * q
+    };
+    let n2 = turned.length_squared();
+    if (n2 - 1.0).abs() < 1e-8 {
+        // 1/√n² = 1 − (n² − 1)/2 + O((n² − 1)²).
+        turned * (1.5 - 0.5 * n2)
+    } else {
+        turned.normalize()
+    }
 }
 
 /// Advances a free rotor by `h` (s): orientation `q` (body to world, renormalised on return) and
@@ -123,6 +143,28 @@ mod tests {
             assert_eq!(mul_axis(q, axis, s, c), full, "axis {axis}, step {k}");
             q = full;
         }
+    }
+
+    /// The series branch of `rotate_world` against the library's axis–angle quaternion, on both
+    /// sides of its switch at 0.02 rad, and its cheap renormalisation: a thousand small turns
+    /// leave a unit quaternion unit to round-off.
+    #[test]
+    fn rotate_world_matches_the_axis_angle_rotation() {
+        let q = DQuat::from_xyzw(0.3, -0.5, 0.7, 0.2).normalize();
+        let axis = DVec3::new(1.0, -2.0, 0.5).normalize();
+        for angle in [1e-12, 1e-7, 3e-4, 0.0199, 0.02, 0.0201, 0.5, 3.0] {
+            let exact = DQuat::from_axis_angle(axis, angle) * q;
+            let got = rotate_world(q, axis * angle);
+            assert!(
+                (got - exact).length() <= 4.0 * f64::EPSILON,
+                "{angle}: {got:?} {exact:?}"
+            );
+        }
+        let mut p = q;
+        for k in 0..1000 {
+            p = rotate_world(p, axis * (1e-5 * (k % 7) as f64));
+        }
+        assert!((p.length() - 1.0).abs() <= 2.0 * f64::EPSILON);
     }
 
     #[test]
