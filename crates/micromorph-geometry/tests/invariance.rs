@@ -103,4 +103,14 @@ proptest! {
         prop_assert!(!separated_along(&o1, &o2, n));
         prop_assert!(!separated_along(&o1, &o2, solve(&o1, &o2).normal));
     }
+
+    /// No overlapping pair has its bounding spheres apart: what lets a DEM engine reject a pair
+    /// from the centres and `bounding_radius` alone, before any solve.
+    #[test]
+    fn overlapping_pairs_have_touching_bounding_spheres(seed in 0u64..10_000, rel in 0.0f64..0.3) {
+        let (e1, e2) = pair(seed, rel);
+        prop_assert!(solve(&e1, &e2).depth >= 0.0);
+        let reach = e1.bounding_radius() + e2.bounding_radius();
+        prop_assert!(e1.center().distance(e2.center()) <= reach);
+    }
 }
