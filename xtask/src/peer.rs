@@ -43,7 +43,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// Runs both codes and prints one line per run and the summary
-/// `peer scene=spheres n=<N> threads=1 micromorph=<x> liggghts=<y> ratio=<x/y>`.
+/// `peer scene=spheres n=<N> threads=1 micromorph=<x> liggghts=<y> ratio=<x/y> paired_ratio=<r>`
+/// (the ratio of the medians, and the median of the back-to-back pairs' ratios).
 pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
     if ![5000, 20000].contains(&opts.n) {
         bail!("--n {}: the peer beds are 5000 and 20000 grains", opts.n);
@@ -109,6 +110,9 @@ pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
         theirs.push(t);
     }
     let (m, t) = (median(mine.clone()), median(theirs.clone()));
+    // Each repeat's pair of runs is back to back: the median of their ratios is immune to a
+    // machine whose speed drifts between repeats, which the ratio of the medians is not.
+    let paired = median(mine.iter().zip(&theirs).map(|(a, b)| a / b).collect());
     let runs = |v: &[f64]| {
         v.iter()
             .map(|x| format!("{x:.3e}"))
@@ -119,7 +123,8 @@ pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
         "Measured {}, {} grains, {} timed steps, {} interleaved repeats, one core each:\n\n\
          | code | runs (particle-steps/s) | median |\n|---|---|---|\n\
          | micromorph | {} | {:.3e} |\n| LIGGGHTS | {} | {:.3e} |\n\n\
-         - micromorph / LIGGGHTS, ratio of the medians: **{:.3}×**\n",
+         - micromorph / LIGGGHTS, ratio of the medians: **{:.3}×**\n\
+         - median of the paired ratios (each repeat's two runs back to back): **{:.3}×**\n",
         crate::docs::stamp(),
         opts.n,
         opts.steps,
@@ -128,10 +133,11 @@ pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
         m,
         runs(&theirs),
         t,
-        m / t
+        m / t,
+        paired
     );
     println!(
-        "peer scene=spheres n={} threads=1 micromorph={m:.4e} liggghts={t:.4e} ratio={:.3}",
+        "peer scene=spheres n={} threads=1 micromorph={m:.4e} liggghts={t:.4e} ratio={:.3} paired_ratio={paired:.3}",
         opts.n,
         m / t
     );
