@@ -894,7 +894,7 @@ impl Simulation {
                 if apart
                     || (h.point != DVec3::ZERO && separated_along(&shapes[i], &shapes[j], h.point))
                 {
-                    // A history slot out of contact holds at most the separating direction.
+                    // Nothing to forget: out of contact the slot holds at most that direction.
                     let status = if shapes[i].is_sphere() && shapes[j].is_sphere() {
                         ContactStatus::ClosedForm
                     } else {

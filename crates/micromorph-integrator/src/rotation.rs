@@ -76,19 +76,19 @@ pub fn rotate_world(q: DQuat, phi: DVec3) -> DQuat {
     if theta2 == 0.0 {
         return q;
     }
-    let turned = if theta2 < 4e-4 {
+    // The rotation quaternion (v, c) = (φ sin(θ/2)/θ, cos(θ/2)).
+    let (v, c) = if theta2 < 4e-4 {
         // Half angle x = θ/2: sin x / x and cos x in x² = θ²/4.
         let x2 = 0.25 * theta2;
         let sinc = 1.0 - x2 * (1.0 / 6.0) * (1.0 - x2 * (1.0 / 20.0) * (1.0 - x2 * (1.0 / 42.0)));
         let c = 1.0 - x2 * 0.5 * (1.0 - x2 * (1.0 / 12.0) * (1.0 - x2 * (1.0 / 30.0)));
-        let v = phi * (0.5 * sinc);
-        DQuat::from_xyzw(v.x, v.y, v.z, c) * q
+        (phi * (0.5 * sinc), c)
     } else {
         let angle = theta2.sqrt();
         let (s, c) = (0.5 * angle).sin_cos();
-        let v = phi * (s / angle);
-        DQuat::from_xyzw(v.x, v.y, v.z, c) * q
+        (phi * (s / angle), c)
     };
+    let turned = DQuat::from_xyzw(v.x, v.y, v.z, c) * q;
     let n2 = turned.length_squared();
     if (n2 - 1.0).abs() < 1e-8 {
         // 1/√n² = 1 − (n² − 1)/2 + O((n² − 1)²).
