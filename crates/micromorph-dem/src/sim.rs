@@ -7,7 +7,8 @@ use micromorph_contact::{
     torque_about,
 };
 use micromorph_geometry::{
-    ContactStatus, Ellipsoid, ellipsoid_ellipsoid, ellipsoid_plane, separated_along,
+    ContactStatus, Ellipsoid, bounding_spheres_apart, ellipsoid_ellipsoid, ellipsoid_plane,
+    separated_along,
 };
 use micromorph_integrator::RigidBody;
 use rayon::prelude::*;
@@ -882,20 +883,17 @@ impl Simulation {
         let solve = |&(i, j): &(u32, u32), h: &mut ContactHistory| {
             let (i, j) = (i as usize, j as usize);
             // Not in contact last step: most such pairs still are not, and are rejected
-            // exactly without a solve, first when their bounding spheres are apart (a margin of
-            // 1e-12 covers the round-off of the squares; read from the centres and semi-axes
-            // alone, one cache line of each shape), then along the direction that separated
-            // them last time, which `h.point` holds out of contact (the law reads it only in
-            // contact). Either gives the answer the solve would.
+            // exactly without a solve, first when their bounding spheres are apart (one cache
+            // line of each shape), then along the direction that separated them last time,
+            // which `h.point` holds out of contact (the law reads it only in contact). Either
+            // gives the answer the solve would.
             if h.normal == DVec3::ZERO {
-                let reach = shapes[i].bounding_radius() + shapes[j].bounding_radius();
-                let apart = shapes[i].center().distance_squared(shapes[j].center())
-                    > reach * reach * (1.0 + 1e-12);
-                if apart
-                    || (h.point != DVec3::ZERO && separated_along(&shapes[i], &shapes[j], h.point))
+                let (e1, e2) = (&shapes[i], &shapes[j]);
+                if bounding_spheres_apart(e1, e2)
+                    || (h.point != DVec3::ZERO && separated_along(e1, e2, h.point))
                 {
                     // Nothing to forget: out of contact the slot holds at most that direction.
-                    let status = if shapes[i].is_sphere() && shapes[j].is_sphere() {
+                    let status = if e1.is_sphere() && e2.is_sphere() {
                         ContactStatus::ClosedForm
                     } else {
                         ContactStatus::Separated

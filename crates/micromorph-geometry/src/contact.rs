@@ -240,6 +240,15 @@ fn delta_at(m1: &DMat3, m2: &DMat3, d: DVec3, n: DVec3) -> f64 {
     n.dot(*m1 * n).sqrt() + n.dot(*m2 * n).sqrt() - n.dot(d)
 }
 
+/// Cheapest exact separation test: `true` when the bounding spheres are apart (a margin of
+/// 1e-12 on the squares covers their round-off), read from the centres and semi-axes alone, no
+/// shape matrix and no root. `false` proves nothing.
+#[inline(always)]
+pub fn bounding_spheres_apart(e1: &Ellipsoid, e2: &Ellipsoid) -> bool {
+    let reach = e1.bounding_radius() + e2.bounding_radius();
+    e1.center().distance_squared(e2.center()) > reach * reach * (1.0 + 1e-12)
+}
+
 /// Exact separation test along one direction: `true` when `δ(n) < 0`, i.e. the plane with
 /// normal `n` (any length, from body 1 to body 2) separates the two ellipsoids. Two square roots
 /// and two matrix–vector products; a DEM engine keeps the separating direction of a pair that

@@ -41,7 +41,8 @@ mod sphere;
 
 pub use aabb::Aabb;
 pub use contact::{
-    ContactGeometry, ContactStatus, SolverOptions, ellipsoid_ellipsoid, separated_along,
+    ContactGeometry, ContactStatus, SolverOptions, bounding_spheres_apart, ellipsoid_ellipsoid,
+    separated_along,
 };
 pub use ellipsoid::{Ellipsoid, ShapeError};
 pub use plane::{Plane, ellipsoid_plane};

@@ -3,7 +3,8 @@
 
 use glam::{DQuat, DVec3};
 use micromorph_geometry::{
-    ContactGeometry, Ellipsoid, SolverOptions, ellipsoid_ellipsoid, separated_along,
+    ContactGeometry, Ellipsoid, SolverOptions, bounding_spheres_apart, ellipsoid_ellipsoid,
+    separated_along,
 };
 use micromorph_testkit::{Rng, samples};
 use proptest::prelude::*;
@@ -110,6 +111,7 @@ proptest! {
     fn overlapping_pairs_have_touching_bounding_spheres(seed in 0u64..10_000, rel in 0.0f64..0.3) {
         let (e1, e2) = pair(seed, rel);
         prop_assert!(solve(&e1, &e2).depth >= 0.0);
+        prop_assert!(!bounding_spheres_apart(&e1, &e2));
         let reach = e1.bounding_radius() + e2.bounding_radius();
         prop_assert!(e1.center().distance(e2.center()) <= reach);
     }
