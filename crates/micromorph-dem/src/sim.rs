@@ -10,7 +10,7 @@ use micromorph_geometry::{
     ContactStatus, Ellipsoid, bounding_spheres_apart, ellipsoid_ellipsoid, ellipsoid_plane,
     separated_along,
 };
-use micromorph_integrator::RigidBody;
+use micromorph_integrator::{InverseInertia, RigidBody};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -213,6 +213,7 @@ fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64)
         .for_each(|(k, (((((b, a), shape), motion), mass), gravity))| {
             let (bad, far) = prepare_grain(
                 b,
+                &b.inverse_inertia(),
                 *a,
                 (!stale).then(|| reference[k]),
                 verlet,
@@ -234,10 +235,11 @@ fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64)
 
 /// One grain's part of [`prepare`]: writes its shape (a unit-sphere placeholder when the pose
 /// cannot be one), motion, mass and gravity flag, and returns (invalid, moved beyond the skin
-/// from `reference`).
+/// from `reference`). `inverse` is the body's inverse inertia at its current orientation.
 #[inline(always)]
 fn prepare_grain(
     b: &RigidBody,
+    inverse: &InverseInertia,
     a: DVec3,
     reference: Option<DVec3>,
     verlet: &VerletList,
@@ -255,7 +257,7 @@ fn prepare_grain(
         velocity_half: b.velocity,
         angular_velocity_half: b.angular_velocity,
         velocity: b.velocity_now(dt),
-        angular_velocity: b.angular_velocity_now(dt),
+        angular_velocity: b.angular_velocity_now_with(inverse, dt),
     };
     *mass = b.mass;
     *gravity = b.flags.gravity;
@@ -1338,8 +1340,11 @@ impl Simulation {
                         // Full-step velocity at n = mean of the half steps around it.
                         let v = 0.5 * (v0 + b.velocity);
                         let l = 0.5 * (l0 + b.angular_momentum_world);
+                        // One inverse inertia at the new orientation for this ω and the
+                        // next step's motion.
+                        let inverse = b.inverse_inertia();
                         let w = if b.flags.rotation {
-                            b.angular_velocity_of(l)
+                            inverse.angular_velocity(l)
                         } else {
                             DVec3::ZERO
                         };
@@ -1351,6 +1356,7 @@ impl Simulation {
                         let g = c * GRAIN_CHUNK + k;
                         let (bad, far) = prepare_grain(
                             b,
+                            &inverse,
                             axes[k],
                             (!stale).then(|| reference[g]),
                             verlet,

@@ -95,10 +95,16 @@ impl RigidBody {
 
     /// Angular velocity at step n (rad/s, world): `I⁻¹(q_n) (L_{n−½} + ½Δt τ_{n−1})`.
     pub fn angular_velocity_now(&self, dt: f64) -> DVec3 {
+        self.angular_velocity_now_with(&self.inverse_inertia(), dt)
+    }
+
+    /// [`RigidBody::angular_velocity_now`] with the inverse inertia of the current orientation
+    /// already at hand (`inverse` from [`RigidBody::inverse_inertia`]; the same bits).
+    pub fn angular_velocity_now_with(&self, inverse: &InverseInertia, dt: f64) -> DVec3 {
         if !self.flags.rotation {
             return DVec3::ZERO;
         }
-        self.angular_velocity_of(self.angular_momentum_world + self.torque * (0.5 * dt))
+        inverse.angular_velocity(self.angular_momentum_world + self.torque * (0.5 * dt))
     }
 
     /// True when the three principal moments are equal (a sphere): every axis is principal,
@@ -110,10 +116,15 @@ impl RigidBody {
     /// The world angular velocity `I⁻¹(q) L` (rad/s) of a world angular momentum `l`
     /// (kg m²/s) at the current orientation; `L · (1/I)` for an isotropic body.
     pub fn angular_velocity_of(&self, l: DVec3) -> DVec3 {
+        self.inverse_inertia().angular_velocity(l)
+    }
+
+    /// The inverse inertia at the current orientation, built once for several momenta.
+    pub fn inverse_inertia(&self) -> InverseInertia {
         if self.is_isotropic() {
-            l * (1.0 / self.inertia.x)
+            InverseInertia::Isotropic(1.0 / self.inertia.x)
         } else {
-            self.inverse_inertia_world() * l
+            InverseInertia::World(self.inverse_inertia_world())
         }
     }
 
@@ -202,6 +213,27 @@ impl RigidBody {
     }
 }
 
+/// The inverse inertia of a body at one orientation: the map from a world angular momentum
+/// (kg m²/s) to the world angular velocity (rad/s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum InverseInertia {
+    /// An isotropic body (a sphere): `1/I` (1/(kg m²)), whatever the orientation.
+    Isotropic(f64),
+    /// The world tensor `R I⁻¹ Rᵀ` (1/(kg m²)).
+    World(DMat3),
+}
+
+impl InverseInertia {
+    /// `ω = I⁻¹ L` (rad/s, world) for the world angular momentum `l` (kg m²/s).
+    #[inline]
+    pub fn angular_velocity(&self, l: DVec3) -> DVec3 {
+        match self {
+            InverseInertia::Isotropic(inv) => l * *inv,
+            InverseInertia::World(m) => *m * l,
+        }
+    }
+}
+
 /// Prescribed motion for a body of infinite mass (the pile): constant velocity and angular
 /// velocity, no response to forces. The force on it is logged by the engine.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -269,6 +301,30 @@ mod tests {
         assert_eq!(sphere.angular_momentum_world, l0);
         assert!((sphere.angular_velocity - omega).length() < 1e-14 * omega.length());
         assert!((sphere.angular_velocity_now(dt) - omega).length() < 1e-14 * omega.length());
+    }
+
+    /// The inverse inertia built once maps a momentum back to it through the body-frame
+    /// inertia (an independent route: `L = R (I ⊙ Rᵀω)`), and is `L/I` for a sphere.
+    #[test]
+    fn inverse_inertia_inverts_the_inertia_at_the_orientation() {
+        let q = DQuat::from_axis_angle(DVec3::new(0.3, -1.0, 2.0).normalize(), 1.1);
+        let flags = BodyFlags::default();
+        let l = DVec3::new(2e-9, -1e-9, 5e-10);
+        let body = RigidBody::new(DVec3::ZERO, q, 1.0, DVec3::new(2e-12, 3e-12, 5e-12), flags);
+        let w = body.inverse_inertia().angular_velocity(l);
+        let r = DMat3::from_quat(q);
+        let back = r * ((r.transpose() * w) * body.inertia);
+        assert!((back - l).length() <= 1e-14 * l.length(), "{back:?} {l:?}");
+        assert_eq!(w, body.angular_velocity_of(l));
+        let sphere = RigidBody::new(DVec3::ZERO, q, 1.0, DVec3::splat(4e-12), flags);
+        assert_eq!(
+            sphere.inverse_inertia(),
+            InverseInertia::Isotropic(1.0 / 4e-12)
+        );
+        assert_eq!(
+            sphere.inverse_inertia().angular_velocity(l),
+            l * (1.0 / 4e-12)
+        );
     }
 
     #[test]

@@ -34,4 +34,4 @@ mod body;
 pub mod rotation;
 pub mod timestep;
 
-pub use body::{BodyFlags, Kinematic, RigidBody, damping_factors};
+pub use body::{BodyFlags, InverseInertia, Kinematic, RigidBody, damping_factors};
