@@ -119,7 +119,9 @@ impl RigidBody {
         self.inverse_inertia().angular_velocity(l)
     }
 
-    /// The inverse inertia at the current orientation, built once for several momenta.
+    /// The inverse inertia at the current orientation, built once for several momenta: the
+    /// scalar `1/I` for an isotropic body, otherwise the tensor of
+    /// [`RigidBody::inverse_inertia_world`].
     pub fn inverse_inertia(&self) -> InverseInertia {
         if self.is_isotropic() {
             InverseInertia::Isotropic(1.0 / self.inertia.x)
