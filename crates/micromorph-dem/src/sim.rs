@@ -7,8 +7,8 @@ use micromorph_contact::{
     torque_about,
 };
 use micromorph_geometry::{
-    ContactStatus, Ellipsoid, bounding_spheres_apart, ellipsoid_ellipsoid, ellipsoid_plane,
-    separated_along,
+    ContactStatus, Ellipsoid, bounding_spheres_apart, ellipsoid_ellipsoid,
+    ellipsoid_ellipsoid_without_tensors, ellipsoid_plane, separated_along,
 };
 use micromorph_integrator::{InverseInertia, RigidBody};
 use rayon::prelude::*;
@@ -908,7 +908,8 @@ impl Simulation {
                 }
             }
             let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
-            let geom = ellipsoid_ellipsoid(&shapes[i], &shapes[j], warm, &cfg.solver);
+            let geom =
+                ellipsoid_ellipsoid_without_tensors(&shapes[i], &shapes[j], warm, &cfg.solver);
             let status = Some((geom.status, geom.iterations));
             if !geom.overlaps() {
                 reset(h);
@@ -1140,7 +1141,8 @@ impl Simulation {
                     continue;
                 }
                 let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
-                let geom = ellipsoid_ellipsoid(shape, &body_shapes[b], warm, &cfg.solver);
+                let geom =
+                    ellipsoid_ellipsoid_without_tensors(shape, &body_shapes[b], warm, &cfg.solver);
                 let params = &wall_params[grains.material[g] * nm + body.material];
                 let moving = BodyMotion::steady(body.position, body.velocity, DVec3::ZERO);
                 if let Some(on_body) = apply(

@@ -154,7 +154,8 @@ pub struct ContactGeometry {
     pub point2: DVec3,
     /// Midpoint of the two surface points: where forces act (m).
     pub point: DVec3,
-    /// Radius-of-curvature tensor of body 1 at `point1` (m); `curvature1 · normal = 0`.
+    /// Radius-of-curvature tensor of body 1 at `point1` (m); `curvature1 · normal = 0`. Zero
+    /// from [`ellipsoid_ellipsoid_without_tensors`] for a pair that is not two spheres.
     pub curvature1: DMat3,
     /// Radius-of-curvature tensor of body 2 at `point2` (m); zero for a plane (infinite radius).
     pub curvature2: DMat3,
@@ -270,17 +271,44 @@ pub fn ellipsoid_ellipsoid(
     warm_start: Option<DVec3>,
     options: &SolverOptions,
 ) -> ContactGeometry {
-    // The sphere test and closed form inline at the caller, so that what it does not read of
-    // the result (the curvature tensors) is never built; the solve stays out of line.
+    contact::<true>(e1, e2, warm_start, options)
+}
+
+/// [`ellipsoid_ellipsoid`] without the curvature tensors of a Newton solve: `curvature1` and
+/// `curvature2` are left zero, and only the entries of the tensors that the effective radius
+/// needs are built. Every other field is the same to the bit. What a DEM step calls: its
+/// contact laws read the effective radius, never the tensors (3 % faster on a settled
+/// ellipsoid bed, docs/performance.md).
+#[inline(always)]
+pub fn ellipsoid_ellipsoid_without_tensors(
+    e1: &Ellipsoid,
+    e2: &Ellipsoid,
+    warm_start: Option<DVec3>,
+    options: &SolverOptions,
+) -> ContactGeometry {
+    contact::<false>(e1, e2, warm_start, options)
+}
+
+/// The sphere test and closed form inline at the caller, so that what it does not read of the
+/// result (the curvature tensors) is never built; the solve stays out of line.
+#[inline(always)]
+fn contact<const TENSORS: bool>(
+    e1: &Ellipsoid,
+    e2: &Ellipsoid,
+    warm_start: Option<DVec3>,
+    options: &SolverOptions,
+) -> ContactGeometry {
     if e1.is_sphere() && e2.is_sphere() {
         return crate::sphere_sphere(e1.center(), e1.semi_axes().x, e2.center(), e2.semi_axes().x);
     }
-    solve(e1, e2, warm_start, options)
+    solve::<TENSORS>(e1, e2, warm_start, options)
 }
 
-/// The Newton solve of [`ellipsoid_ellipsoid`] for a pair that is not two spheres.
+/// The Newton solve of [`ellipsoid_ellipsoid`] for a pair that is not two spheres; the
+/// curvature tensors are returned when `TENSORS` (two instances, so that without them their
+/// unused entries are never built).
 #[inline]
-fn solve(
+fn solve<const TENSORS: bool>(
     e1: &Ellipsoid,
     e2: &Ellipsoid,
     warm_start: Option<DVec3>,
@@ -410,7 +438,7 @@ fn solve(
     if options.stop_when_separated && cur.delta < 0.0 {
         return separated(c1, d, cur, iterations);
     }
-    finish(
+    finish::<TENSORS>(
         c1,
         d,
         &m1,
@@ -516,7 +544,9 @@ fn separated(c1: DVec3, d: DVec3, e: Eval, iterations: u32) -> ContactGeometry {
     }
 }
 
-fn finish(
+/// The contact geometry at the converged evaluation `e`; the curvature tensors are returned
+/// when `TENSORS`, else left zero (the effective radius is built from them either way).
+fn finish<const TENSORS: bool>(
     c1: DVec3,
     d: DVec3,
     m1: &DMat3,
@@ -534,8 +564,8 @@ fn finish(
         point1: c1 + e.u1,
         point2: c1 + rel2,
         point: c1 + 0.5 * (e.u1 + rel2),
-        curvature1,
-        curvature2,
+        curvature1: if TENSORS { curvature1 } else { DMat3::ZERO },
+        curvature2: if TENSORS { curvature2 } else { DMat3::ZERO },
         effective_radius: effective_radius(&curvature1, &curvature2),
         iterations,
         status,

@@ -9,7 +9,9 @@
 //!   axes; world shape matrix, support function, mass properties, bounding volumes.
 //! * [`ellipsoid_ellipsoid`] — contact by the *common-normal iteration* (see [`contact`] for the
 //!   method, its failure modes and how they are handled); exact spheres take
-//!   [`sphere_sphere`], a closed form.
+//!   [`sphere_sphere`], a closed form. [`ellipsoid_ellipsoid_without_tensors`] is the same
+//!   solve without the curvature tensors, for a DEM step whose laws read only the effective
+//!   radius.
 //! * [`ellipsoid_plane`] — closed-form contact with a plane wall.
 //!
 //! Conventions: SI units (metres), f64 throughout, world frame unless a name says otherwise.
@@ -42,7 +44,7 @@ mod sphere;
 pub use aabb::Aabb;
 pub use contact::{
     ContactGeometry, ContactStatus, SolverOptions, bounding_spheres_apart, ellipsoid_ellipsoid,
-    separated_along,
+    ellipsoid_ellipsoid_without_tensors, separated_along,
 };
 pub use ellipsoid::{Ellipsoid, ShapeError};
 pub use plane::{Plane, ellipsoid_plane};

@@ -1,10 +1,10 @@
 //! Invariances of the contact kernel (proptest): body swap, rigid motions, change of units,
 //! and monotonicity of the depth under separation.
 
-use glam::{DQuat, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 use micromorph_geometry::{
     ContactGeometry, Ellipsoid, SolverOptions, bounding_spheres_apart, ellipsoid_ellipsoid,
-    separated_along,
+    ellipsoid_ellipsoid_without_tensors, separated_along,
 };
 use micromorph_testkit::{Rng, samples};
 use proptest::prelude::*;
@@ -114,5 +114,32 @@ proptest! {
         prop_assert!(!bounding_spheres_apart(&e1, &e2));
         let reach = e1.bounding_radius() + e2.bounding_radius();
         prop_assert!(e1.center().distance(e2.center()) <= reach);
+    }
+}
+
+proptest! {
+    /// Leaving the curvature tensors out changes nothing else, to the bit: the same depth,
+    /// normal, points, effective radius, iterations and status, cold and warm, at the kernel's
+    /// and at the DEM tolerance. What a DEM step reads stays what it was.
+    #[test]
+    fn leaving_the_tensors_out_changes_nothing_else(seed in 0u64..10_000, rel in -0.3f64..0.3, warm in proptest::bool::ANY) {
+        let (e1, e2) = pair(seed, rel);
+        for options in [SolverOptions::default(), SolverOptions::dem()] {
+            let start = warm.then(|| solve(&e1, &e2).normal + DVec3::new(1e-4, -2e-4, 1e-4));
+            let a = ellipsoid_ellipsoid(&e1, &e2, start, &options);
+            let b = ellipsoid_ellipsoid_without_tensors(&e1, &e2, start, &options);
+            prop_assert_eq!(
+                (a.depth, a.normal, a.point1, a.point2, a.point, a.effective_radius),
+                (b.depth, b.normal, b.point1, b.point2, b.point, b.effective_radius)
+            );
+            prop_assert_eq!((a.iterations, a.status), (b.iterations, b.status));
+            prop_assert_eq!((b.curvature1, b.curvature2), (DMat3::ZERO, DMat3::ZERO));
+            if a.overlaps() {
+                // The full solve's tensor is the surface's curvature at its point.
+                let w1 = e1.radius_of_curvature(a.normal);
+                let tol = 1e-12 * e1.bounding_radius();
+                prop_assert!((a.curvature1 - w1).to_cols_array().iter().all(|x| x.abs() <= tol));
+            }
+        }
     }
 }
