@@ -157,7 +157,8 @@ pub struct ContactGeometry {
     /// Radius-of-curvature tensor of body 1 at `point1` (m); `curvature1 · normal = 0`. Zero
     /// from [`ellipsoid_ellipsoid_without_tensors`] for a pair that is not two spheres.
     pub curvature1: DMat3,
-    /// Radius-of-curvature tensor of body 2 at `point2` (m); zero for a plane (infinite radius).
+    /// Radius-of-curvature tensor of body 2 at `point2` (m); zero for a plane (infinite radius),
+    /// and zero like `curvature1` from [`ellipsoid_ellipsoid_without_tensors`].
     pub curvature2: DMat3,
     /// Hertz effective radius `R* = 1/√det(W₁⁻¹ + W₂⁻¹)` (m), tangent plane only.
     pub effective_radius: f64,
