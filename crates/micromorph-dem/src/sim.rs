@@ -140,20 +140,44 @@ struct PairSummary {
     worst: (f64, usize),
 }
 
-/// Force and torque on one grain (N, N m, world): what the integrator reads.
+/// Force and torque on one grain (N, N m, world), what the integrator reads, and the sum of
+/// its contact forces' magnitudes (N, for the unbalanced-force ratio).
 #[derive(Clone, Copy, Debug, Default)]
 struct GrainLoad {
     force: DVec3,
     torque: DVec3,
+    contact_force_sum: f64,
+}
+
+impl GrainLoad {
+    /// Adds the pair force `f` (N) acting at `point` on the grain centred at `centre`: the one
+    /// place both the one-thread pair loop and the gather add pair forces, so they agree to the
+    /// bit. Callers skip a zero force: the sums start at +0 and adding ±0 to +0 or to a
+    /// non-zero number changes nothing, so skipping it keeps the bits too.
+    #[inline]
+    fn add(&mut self, f: DVec3, point: DVec3, centre: DVec3) {
+        self.force += f;
+        self.torque += torque_about(point, centre, f);
+        self.contact_force_sum += f.length();
+    }
+}
+
+/// Where a chunk of solved pairs puts its forces.
+enum PairSink<'a> {
+    /// Stored per pair, for the gather (pairs solved in parallel).
+    Store(&'a mut [PairForce]),
+    /// Added to both grains' loads at once (one thread: pair order is CSR order).
+    Apply(&'a mut [GrainLoad]),
 }
 
 /// Grains per chunk of the per-grain passes; their sums are added in this fixed grouping, so
 /// the bits do not depend on the thread count.
 const GRAIN_CHUNK: usize = 1024;
 
-/// What one grain's contacts add up to in a step: its load (force, torque) and its shares of
-/// the step's totals (contact energies, power on kinematic bodies, the unbalanced-force sums,
-/// its deepest wall or body overlap as a ratio of its minor semi-axis).
+/// What one grain's wall and kinematic-body contacts add up to in a step: the start of its load
+/// (force, torque, sum of force magnitudes) and its shares of the step's totals (contact
+/// energies, power on kinematic bodies, its deepest wall or body overlap as a ratio of its
+/// minor semi-axis). Its pair contacts' energies are summed per pair chunk instead.
 #[derive(Clone, Copy, Debug, Default)]
 struct GrainSums {
     force: DVec3,
@@ -165,9 +189,10 @@ struct GrainSums {
     depth_ratio: f64,
 }
 
-/// What one chunk of grains adds up to (energies, the unbalanced-force sums, body forces) and
-/// what the watchdog needs from it: the first grain with a non-finite force or torque and the
-/// deepest wall or body overlap (ratio, grain; ties to the lower index).
+/// What one chunk of grains adds up to (wall and body energies, body forces; after the pair
+/// forces, the unbalanced-force sums) and what the watchdog needs from it: the first grain with
+/// a non-finite force or torque and the deepest wall or body overlap (ratio, grain; ties to the
+/// lower index).
 #[derive(Clone, Copy, Debug, Default)]
 struct GrainTotals {
     elastic: f64,
@@ -871,155 +896,15 @@ impl Simulation {
         }
         times.broadphase += clock.lap();
 
-        // 3. Narrow phase over candidate pairs, each with its own history slot.
         let cfg = &self.config;
         let grains = &self.grains;
         let motions = &scratch.motions;
         let (masses, gravity_on) = (&scratch.masses, &scratch.gravity_on);
         let nm = cfg.materials.len();
-        let grain_params: Vec<PairParameters> = (0..nm * nm)
-            .map(|k| self.pair_parameters(k / nm, k % nm, cfg.friction))
-            .collect();
-        let pairs = self.verlet.pairs();
         let record = self.record_contacts;
-        let solve = |&(i, j): &(u32, u32), h: &mut ContactHistory| {
-            let (i, j) = (i as usize, j as usize);
-            // Not in contact last step: most such pairs still are not, and are rejected
-            // exactly without a solve, first when their bounding spheres are apart (one cache
-            // line of each shape), then along the direction that separated them last time,
-            // which `h.point` holds out of contact (the law reads it only in contact). Either
-            // gives the answer the solve would.
-            if h.normal == DVec3::ZERO {
-                let (e1, e2) = (&shapes[i], &shapes[j]);
-                if bounding_spheres_apart(e1, e2)
-                    || (h.point != DVec3::ZERO && separated_along(e1, e2, h.point))
-                {
-                    // Nothing to forget: out of contact the slot holds at most that direction.
-                    let status = if e1.is_sphere() && e2.is_sphere() {
-                        ContactStatus::ClosedForm
-                    } else {
-                        ContactStatus::Separated
-                    };
-                    let r = PairResult {
-                        status: Some((status, 0)),
-                        ..Default::default()
-                    };
-                    return (r, None);
-                }
-            }
-            let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
-            let geom =
-                ellipsoid_ellipsoid_without_tensors(&shapes[i], &shapes[j], warm, &cfg.solver);
-            let status = Some((geom.status, geom.iterations));
-            if !geom.overlaps() {
-                reset(h);
-                if geom.status == ContactStatus::Separated && geom.depth < 0.0 {
-                    h.point = geom.normal;
-                }
-                let r = PairResult {
-                    status,
-                    ..Default::default()
-                };
-                return (r, None);
-            }
-            let params = &grain_params[grains.material[i] * nm + grains.material[j]];
-            let rel = RelativeMotion::new(
-                geom.point,
-                geom.normal,
-                h,
-                &motions[i],
-                &motions[j],
-                elapsed,
-            );
-            let m = effective_mass(masses[i], masses[j]);
-            let r = evaluate(
-                cfg.law,
-                params,
-                &geom,
-                &rel,
-                m,
-                h,
-                elapsed.max(f64::MIN_POSITIVE),
-            );
-            let ell = shapes[i].min_semi_axis().min(shapes[j].min_semi_axis());
-            let result = PairResult {
-                force2: r.force,
-                point: geom.point,
-                elastic: r.elastic_energy,
-                dissipated: r.dissipated,
-                depth_ratio: geom.depth / ell,
-                status,
-            };
-            let rec = record.then_some(ContactRecord {
-                grain: i as u32,
-                partner: Partner::Grain(j as u32),
-                point: geom.point,
-                point_grain: geom.point1,
-                point_partner: geom.point2,
-                normal: geom.normal,
-                force: -r.force,
-                depth: geom.depth,
-            });
-            (result, rec)
-        };
-        // Pairs in fixed chunks: each chunk solves its pairs, stores their forces and sums
-        // their energies and statistics in order (the chunks are combined in order below: the
-        // same bits for any thread count). Records are written only on recorded steps: they are
-        // the larger part of the per-pair output, and memory traffic is what the step costs at
-        // large N.
-        const PAIR_CHUNK: usize = 1024;
-        let chunk_of_pairs =
-            |c: usize,
-             pc: &[(u32, u32)],
-             hc: &mut [ContactHistory],
-             rc: &mut [PairForce],
-             mut recc: Option<&mut [Option<ContactRecord>]>| {
-                let mut sum = PairSummary::default();
-                for (k, (p, h)) in pc.iter().zip(hc.iter_mut()).enumerate() {
-                    let (r, rec) = solve(p, h);
-                    if let Some((status, it)) = r.status {
-                        sum.stats.add(status, it);
-                    }
-                    sum.elastic += r.elastic;
-                    sum.dissipated += r.dissipated;
-                    if r.depth_ratio > sum.worst.0 {
-                        sum.worst = (r.depth_ratio, c * PAIR_CHUNK + k);
-                    }
-                    rc[k] = PairForce {
-                        force2: r.force2,
-                        point: r.point,
-                    };
-                    if let Some(recs) = recc.as_deref_mut() {
-                        recs[k] = rec;
-                    }
-                }
-                sum
-            };
-        scratch.results.resize(pairs.len(), PairForce::default());
-        let summaries: Vec<PairSummary> = if record {
-            scratch.pair_records.clear();
-            scratch.pair_records.resize(pairs.len(), None);
-            pairs
-                .par_chunks(PAIR_CHUNK)
-                .zip(self.pair_hist.par_chunks_mut(PAIR_CHUNK))
-                .zip(scratch.results.par_chunks_mut(PAIR_CHUNK))
-                .zip(scratch.pair_records.par_chunks_mut(PAIR_CHUNK))
-                .enumerate()
-                .map(|(c, (((p, h), r), rec))| chunk_of_pairs(c, p, h, r, Some(rec)))
-                .collect()
-        } else {
-            pairs
-                .par_chunks(PAIR_CHUNK)
-                .zip(self.pair_hist.par_chunks_mut(PAIR_CHUNK))
-                .zip(scratch.results.par_chunks_mut(PAIR_CHUNK))
-                .enumerate()
-                .map(|(c, ((p, h), r))| chunk_of_pairs(c, p, h, r, None))
-                .collect()
-        };
-        let results = &scratch.results;
-        times.narrow += clock.lap();
 
-        // 4. Per grain: walls and kinematic bodies, then the gather of pair forces in CSR order.
+        // 3. Per grain: walls and kinematic bodies. They read no pair result, so they go first
+        // and start each grain's load, which the pair forces are then added to in CSR order.
         let ext = self.walls.len() + self.bodies.len();
         let chunk = ext.max(1);
         let walls = &self.walls;
@@ -1032,8 +917,6 @@ impl Simulation {
         let wall_params: Vec<PairParameters> = (0..nm * nm)
             .map(|k| self.pair_parameters(k / nm, k % nm, cfg.wall_friction))
             .collect();
-        let start = &self.adjacency_start;
-        let adjacency = &self.adjacency;
         let skin = cfg.skin;
         // On recorded steps every slot is written below (Some or None), so the buffer is only
         // resized, not cleared; other steps leave it untouched.
@@ -1042,14 +925,13 @@ impl Simulation {
         // body, and one unused slot per grain without bodies so the chunks line up.
         let nb = bodies.len().max(1);
         scratch.body_force.resize(n * nb, DVec3::ZERO);
-        // The sums of one grain: its walls and kinematic bodies, then the gather of its pair
-        // forces in the fixed CSR order. `touched` says whether a wall or body slot of the grain
-        // held a contact before the step, and is updated for the next.
-        let grain_load = |g: usize,
-                          touched: &mut bool,
-                          hist: &mut [ContactHistory],
-                          recs: &mut [Option<ContactRecord>],
-                          body_force: &mut [DVec3]| {
+        // The sums of one grain's walls and kinematic bodies. `touched` says whether a wall or
+        // body slot of the grain held a contact before the step, and is updated for the next.
+        let wall_and_body_load = |g: usize,
+                                  touched: &mut bool,
+                                  hist: &mut [ContactHistory],
+                                  recs: &mut [Option<ContactRecord>],
+                                  body_force: &mut [DVec3]| {
             let mut s = GrainSums::default();
             if !bodies.is_empty() {
                 body_force.fill(DVec3::ZERO);
@@ -1160,28 +1042,13 @@ impl Simulation {
                 now_touched |= holds_contact(&hist[walls.len() + b]);
             }
             *touched = now_touched;
-            // Gather pair forces in the fixed CSR order.
-            for &e in &adjacency[start[g] as usize..start[g + 1] as usize] {
-                let k = (e & !(1 << 31)) as usize;
-                let r = &results[k];
-                let f = if e & (1 << 31) != 0 {
-                    r.force2
-                } else {
-                    -r.force2
-                };
-                s.force += f;
-                // The shape's centre is the motion's, and interior grains read no motion here.
-                s.torque += torque_about(r.point, shape.center(), f);
-                s.contact_force_sum += f.length();
-            }
             s
         };
-        // Grains in fixed chunks: each chunk sums its grains in index order as they are done
-        // (energies, the unbalanced-force sums, body forces, and the watchdog's answers of a
-        // serial scan), and the chunks are combined in order below: the same bits for any
-        // thread count, with no second pass over per-grain sums.
+        // Grains in fixed chunks: each chunk sums its grains' wall and body contacts in index
+        // order (energies, body forces, the deepest overlap) and starts their loads; the chunks
+        // are combined in order below: the same bits for any thread count.
         scratch.loads.resize(n, GrainLoad::default());
-        let totals: Vec<GrainTotals> = scratch
+        let mut totals: Vec<GrainTotals> = scratch
             .loads
             .par_chunks_mut(GRAIN_CHUNK)
             .zip(self.ext_touched.par_chunks_mut(GRAIN_CHUNK))
@@ -1194,7 +1061,7 @@ impl Simulation {
                 for (k, load) in loads.iter_mut().enumerate() {
                     let g = c * GRAIN_CHUNK + k;
                     let body_force = &mut forces[k * nb..][..nb];
-                    let s = grain_load(
+                    let s = wall_and_body_load(
                         g,
                         &mut touched[k],
                         &mut hist[k * chunk..][..chunk],
@@ -1204,6 +1071,7 @@ impl Simulation {
                     *load = GrainLoad {
                         force: s.force,
                         torque: s.torque,
+                        contact_force_sum: s.contact_force_sum,
                     };
                     t.elastic += s.elastic;
                     t.dissipated += s.dissipated;
@@ -1214,16 +1082,6 @@ impl Simulation {
                             *f += *b;
                         }
                     }
-                    let weight = if gravity_on[g] {
-                        cfg.gravity * masses[g]
-                    } else {
-                        DVec3::ZERO
-                    };
-                    t.net += (s.force + weight).length();
-                    t.contact += s.contact_force_sum;
-                    if t.non_finite.is_none() && !(s.force.is_finite() && s.torque.is_finite()) {
-                        t.non_finite = Some(g);
-                    }
                     if s.depth_ratio > t.worst.0 {
                         t.worst = (s.depth_ratio, g);
                     }
@@ -1231,10 +1089,227 @@ impl Simulation {
                 t
             })
             .collect();
+        times.grains += clock.lap();
+
+        // 4. Narrow phase over candidate pairs, each with its own history slot.
+        let grain_params: Vec<PairParameters> = (0..nm * nm)
+            .map(|k| self.pair_parameters(k / nm, k % nm, cfg.friction))
+            .collect();
+        let pairs = self.verlet.pairs();
+        let solve = |&(i, j): &(u32, u32), h: &mut ContactHistory| {
+            let (i, j) = (i as usize, j as usize);
+            // Not in contact last step: most such pairs still are not, and are rejected
+            // exactly without a solve, first when their bounding spheres are apart (one cache
+            // line of each shape), then along the direction that separated them last time,
+            // which `h.point` holds out of contact (the law reads it only in contact). Either
+            // gives the answer the solve would.
+            if h.normal == DVec3::ZERO {
+                let (e1, e2) = (&shapes[i], &shapes[j]);
+                if bounding_spheres_apart(e1, e2)
+                    || (h.point != DVec3::ZERO && separated_along(e1, e2, h.point))
+                {
+                    // Nothing to forget: out of contact the slot holds at most that direction.
+                    let status = if e1.is_sphere() && e2.is_sphere() {
+                        ContactStatus::ClosedForm
+                    } else {
+                        ContactStatus::Separated
+                    };
+                    let r = PairResult {
+                        status: Some((status, 0)),
+                        ..Default::default()
+                    };
+                    return (r, None);
+                }
+            }
+            let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
+            let geom =
+                ellipsoid_ellipsoid_without_tensors(&shapes[i], &shapes[j], warm, &cfg.solver);
+            let status = Some((geom.status, geom.iterations));
+            if !geom.overlaps() {
+                reset(h);
+                if geom.status == ContactStatus::Separated && geom.depth < 0.0 {
+                    h.point = geom.normal;
+                }
+                let r = PairResult {
+                    status,
+                    ..Default::default()
+                };
+                return (r, None);
+            }
+            let params = &grain_params[grains.material[i] * nm + grains.material[j]];
+            let rel = RelativeMotion::new(
+                geom.point,
+                geom.normal,
+                h,
+                &motions[i],
+                &motions[j],
+                elapsed,
+            );
+            let m = effective_mass(masses[i], masses[j]);
+            let r = evaluate(
+                cfg.law,
+                params,
+                &geom,
+                &rel,
+                m,
+                h,
+                elapsed.max(f64::MIN_POSITIVE),
+            );
+            let ell = shapes[i].min_semi_axis().min(shapes[j].min_semi_axis());
+            let result = PairResult {
+                force2: r.force,
+                point: geom.point,
+                elastic: r.elastic_energy,
+                dissipated: r.dissipated,
+                depth_ratio: geom.depth / ell,
+                status,
+            };
+            let rec = record.then_some(ContactRecord {
+                grain: i as u32,
+                partner: Partner::Grain(j as u32),
+                point: geom.point,
+                point_grain: geom.point1,
+                point_partner: geom.point2,
+                normal: geom.normal,
+                force: -r.force,
+                depth: geom.depth,
+            });
+            (result, rec)
+        };
+        // Pairs in fixed chunks: each chunk solves its pairs and sums their energies and
+        // statistics in order (the chunks are combined in order below: the same bits for any
+        // thread count). On one thread each pair adds its force to both grains' loads as soon
+        // as it is solved: pair order is each grain's CSR order, so the sums are the gather's
+        // below to the bit, without storing the forces and reading them back. On more threads
+        // the chunks run in parallel and store their forces for the gather. Records are
+        // written only on recorded steps: they are the larger part of the per-pair output, and
+        // memory traffic is what the step costs at large N.
+        const PAIR_CHUNK: usize = 1024;
+        let one_thread = rayon::current_num_threads() == 1;
+        let chunk_of_pairs =
+            |c: usize,
+             pc: &[(u32, u32)],
+             hc: &mut [ContactHistory],
+             mut sink: PairSink<'_>,
+             mut recc: Option<&mut [Option<ContactRecord>]>| {
+                let mut sum = PairSummary::default();
+                for (k, (p, h)) in pc.iter().zip(hc.iter_mut()).enumerate() {
+                    let (r, rec) = solve(p, h);
+                    if let Some((status, it)) = r.status {
+                        sum.stats.add(status, it);
+                    }
+                    sum.elastic += r.elastic;
+                    sum.dissipated += r.dissipated;
+                    if r.depth_ratio > sum.worst.0 {
+                        sum.worst = (r.depth_ratio, c * PAIR_CHUNK + k);
+                    }
+                    match &mut sink {
+                        PairSink::Store(rc) => {
+                            rc[k] = PairForce {
+                                force2: r.force2,
+                                point: r.point,
+                            };
+                        }
+                        PairSink::Apply(loads) => {
+                            if r.force2 != DVec3::ZERO {
+                                let (i, j) = (p.0 as usize, p.1 as usize);
+                                loads[i].add(-r.force2, r.point, shapes[i].center());
+                                loads[j].add(r.force2, r.point, shapes[j].center());
+                            }
+                        }
+                    }
+                    if let Some(recs) = recc.as_deref_mut() {
+                        recs[k] = rec;
+                    }
+                }
+                sum
+            };
+        if record {
+            scratch.pair_records.clear();
+            scratch.pair_records.resize(pairs.len(), None);
+        }
+        let summaries: Vec<PairSummary> = if one_thread {
+            let loads = &mut scratch.loads;
+            let mut recs = scratch.pair_records.chunks_mut(PAIR_CHUNK);
+            pairs
+                .chunks(PAIR_CHUNK)
+                .zip(self.pair_hist.chunks_mut(PAIR_CHUNK))
+                .enumerate()
+                .map(|(c, (p, h))| {
+                    let rec = if record { recs.next() } else { None };
+                    chunk_of_pairs(c, p, h, PairSink::Apply(loads), rec)
+                })
+                .collect()
+        } else if record {
+            scratch.results.resize(pairs.len(), PairForce::default());
+            pairs
+                .par_chunks(PAIR_CHUNK)
+                .zip(self.pair_hist.par_chunks_mut(PAIR_CHUNK))
+                .zip(scratch.results.par_chunks_mut(PAIR_CHUNK))
+                .zip(scratch.pair_records.par_chunks_mut(PAIR_CHUNK))
+                .enumerate()
+                .map(|(c, (((p, h), r), rec))| {
+                    chunk_of_pairs(c, p, h, PairSink::Store(r), Some(rec))
+                })
+                .collect()
+        } else {
+            scratch.results.resize(pairs.len(), PairForce::default());
+            pairs
+                .par_chunks(PAIR_CHUNK)
+                .zip(self.pair_hist.par_chunks_mut(PAIR_CHUNK))
+                .zip(scratch.results.par_chunks_mut(PAIR_CHUNK))
+                .enumerate()
+                .map(|(c, ((p, h), r))| chunk_of_pairs(c, p, h, PairSink::Store(r), None))
+                .collect()
+        };
+        times.narrow += clock.lap();
+
+        // 5. Per grain, in the same fixed chunks: the gather of the stored pair forces in CSR
+        // order (when the pairs ran in parallel), then the unbalanced-force sums and the first
+        // grain with a non-finite load (the watchdog's answer of a serial scan).
+        let results = &scratch.results;
+        let start = &self.adjacency_start;
+        let adjacency = &self.adjacency;
+        totals
+            .par_iter_mut()
+            .zip(scratch.loads.par_chunks_mut(GRAIN_CHUNK))
+            .enumerate()
+            .for_each(|(c, (t, loads))| {
+                for (k, load) in loads.iter_mut().enumerate() {
+                    let g = c * GRAIN_CHUNK + k;
+                    if !one_thread {
+                        let centre = shapes[g].center();
+                        for &e in &adjacency[start[g] as usize..start[g + 1] as usize] {
+                            let r = &results[(e & !(1 << 31)) as usize];
+                            // A pair out of contact adds nothing (see `GrainLoad::add`).
+                            if r.force2 != DVec3::ZERO {
+                                let f = if e & (1 << 31) != 0 {
+                                    r.force2
+                                } else {
+                                    -r.force2
+                                };
+                                load.add(f, r.point, centre);
+                            }
+                        }
+                    }
+                    let weight = if gravity_on[g] {
+                        cfg.gravity * masses[g]
+                    } else {
+                        DVec3::ZERO
+                    };
+                    t.net += (load.force + weight).length();
+                    t.contact += load.contact_force_sum;
+                    if t.non_finite.is_none()
+                        && !(load.force.is_finite() && load.torque.is_finite())
+                    {
+                        t.non_finite = Some(g);
+                    }
+                }
+            });
         let loads = &scratch.loads;
         times.grains += clock.lap();
 
-        // 5. The pair chunks' sums combined in order; the deepest overlap (ties to the lower
+        // 6. The pair chunks' sums combined in order; the deepest overlap (ties to the lower
         // index).
         let mut pair_total = PairSummary::default();
         for sum in &summaries {
@@ -1278,7 +1353,7 @@ impl Simulation {
             )));
         }
 
-        // 6. Records (in pair order, collected in parallel), statistics, contact energies.
+        // 7. Records (in pair order, collected in parallel), statistics, contact energies.
         self.stats.merge(&pair_total.stats);
         let mut elastic = pair_total.elastic;
         let mut dissipated = pair_total.dissipated;
@@ -1308,7 +1383,7 @@ impl Simulation {
 
         times.reduce += clock.lap();
 
-        // 7. Integrate (first step: shift to the leapfrog half step).
+        // 8. Integrate (first step: shift to the leapfrog half step).
         let gravity = cfg.gravity;
         let alpha = cfg.background_damping;
         // Fixed chunks again (see the grain loads above): each chunk integrates its grains and

@@ -51,11 +51,24 @@ fn run(sim: &mut Simulation, steps: usize) {
 
 #[test]
 fn deposition_is_bitwise_identical_for_one_and_two_threads() {
-    // With reordering by cell at every rebuild, so the permutation is covered too.
+    // With reordering by cell at every rebuild, so the permutation is covered too. The grains
+    // are thrown at each other and at the walls, so that many pairs are in contact within the
+    // steps: one thread adds each pair's force to both grains as it is solved, two store them
+    // for a gather, and the two must agree to the bit.
     let make = || {
         let mut cfg = config(2e-6, 5e7, 0.3, 0.0);
         cfg.reorder_every = 1;
-        bed(2000, 0.06, cfg, 11)
+        let mut sim = bed(2000, 0.06, cfg, 11);
+        let mut rng = Rng::new(3);
+        for b in &mut sim.grains_mut().body {
+            b.velocity = DVec3::new(
+                rng.range(-2.0, 2.0),
+                rng.range(-2.0, 2.0),
+                rng.range(-2.0, 2.0),
+            );
+            b.angular_momentum_world = 1e-9 * DVec3::new(rng.normal(), rng.normal(), rng.normal());
+        }
+        sim
     };
     let run_with = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
@@ -64,11 +77,17 @@ fn deposition_is_bitwise_identical_for_one_and_two_threads() {
             .unwrap();
         pool.install(|| {
             let mut sim = make();
-            run(&mut sim, 400);
-            sim.checkpoint_bytes()
+            run(&mut sim, 1000);
+            let pairs = sim
+                .contacts()
+                .iter()
+                .filter(|c| matches!(c.partner, micromorph_dem::Partner::Grain(_)))
+                .count();
+            (sim.checkpoint_bytes(), pairs)
         })
     };
-    let (one, two) = (run_with(1), run_with(2));
+    let ((one, pairs), (two, _)) = (run_with(1), run_with(2));
+    assert!(pairs > 40, "only {pairs} grain pairs in contact at the end");
     assert!(one == two, "checkpoints differ between 1 and 2 threads");
 }
 

@@ -290,8 +290,7 @@ pub fn ellipsoid_ellipsoid_without_tensors(
     contact::<false>(e1, e2, warm_start, options)
 }
 
-/// The sphere test and closed form inline at the caller, so that what it does not read of the
-/// result (the curvature tensors) is never built; the solve stays out of line.
+/// The sphere test and closed form inline at the caller; the solve stays out of line.
 #[inline(always)]
 fn contact<const TENSORS: bool>(
     e1: &Ellipsoid,
@@ -300,7 +299,15 @@ fn contact<const TENSORS: bool>(
     options: &SolverOptions,
 ) -> ContactGeometry {
     if e1.is_sphere() && e2.is_sphere() {
-        return crate::sphere_sphere(e1.center(), e1.semi_axes().x, e2.center(), e2.semi_axes().x);
+        let mut g =
+            crate::sphere_sphere(e1.center(), e1.semi_axes().x, e2.center(), e2.semi_axes().x);
+        if !TENSORS {
+            // Stated, not left to the optimiser: a caller that passes the geometry on by
+            // reference (a contact law out of line) would otherwise have them built.
+            g.curvature1 = DMat3::ZERO;
+            g.curvature2 = DMat3::ZERO;
+        }
+        return g;
     }
     solve::<TENSORS>(e1, e2, warm_start, options)
 }

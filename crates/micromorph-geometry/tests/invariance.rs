@@ -143,3 +143,42 @@ proptest! {
         }
     }
 }
+
+/// Two spheres take the closed form in both functions; without the tensors it leaves them
+/// zero too (the engine's contact law reads the geometry out of line, so an unread tensor would
+/// still be built) and changes nothing else.
+#[test]
+fn spheres_leave_the_tensors_out_as_well() {
+    let e1 = Ellipsoid::new(DVec3::ZERO, DQuat::IDENTITY, DVec3::splat(1e-3)).unwrap();
+    let e2 = Ellipsoid::new(
+        DVec3::new(1.9e-3, 0.1e-3, 0.0),
+        DQuat::IDENTITY,
+        DVec3::splat(1.2e-3),
+    )
+    .unwrap();
+    let options = SolverOptions::dem();
+    let a = ellipsoid_ellipsoid(&e1, &e2, None, &options);
+    let b = ellipsoid_ellipsoid_without_tensors(&e1, &e2, None, &options);
+    assert!(a.overlaps());
+    assert_eq!(
+        (
+            a.depth,
+            a.normal,
+            a.point1,
+            a.point2,
+            a.point,
+            a.effective_radius
+        ),
+        (
+            b.depth,
+            b.normal,
+            b.point1,
+            b.point2,
+            b.point,
+            b.effective_radius
+        )
+    );
+    assert_eq!((a.iterations, a.status), (b.iterations, b.status));
+    assert_ne!(a.curvature1, DMat3::ZERO);
+    assert_eq!((b.curvature1, b.curvature2), (DMat3::ZERO, DMat3::ZERO));
+}
