@@ -205,6 +205,19 @@ struct GrainTotals {
     worst: (f64, usize),
 }
 
+impl GrainTotals {
+    /// Adds grain `g`'s complete load to the unbalanced-force sums (`weight`: the grain's
+    /// weight, N, zero when its gravity is off), and notes the grain when its load is not finite
+    /// and no earlier grain of the chunk's was.
+    fn add_load(&mut self, load: &GrainLoad, weight: DVec3, g: usize) {
+        self.net += (load.force + weight).length();
+        self.contact += load.contact_force_sum;
+        if self.non_finite.is_none() && !(load.force.is_finite() && load.torque.is_finite()) {
+            self.non_finite = Some(g);
+        }
+    }
+}
+
 /// What [`prepare`] found.
 #[derive(Clone, Copy, Debug)]
 struct Prepared {
@@ -903,8 +916,10 @@ impl Simulation {
         let nm = cfg.materials.len();
         let record = self.record_contacts;
 
-        // 3. Per grain: walls and kinematic bodies. They read no pair result, so they go first
-        // and start each grain's load, which the pair forces are then added to in CSR order.
+        // 3. Per grain: walls and kinematic bodies. They start each grain's load, which the pair
+        // forces are then added to in CSR order. They read no pair result, so on one thread
+        // they go first and the pairs add their forces as they are solved; on more, they run in
+        // one pass with the gather after the pairs (no second pass over the grains).
         let ext = self.walls.len() + self.bodies.len();
         let chunk = ext.max(1);
         let walls = &self.walls;
@@ -1044,51 +1059,104 @@ impl Simulation {
             *touched = now_touched;
             s
         };
-        // Grains in fixed chunks: each chunk sums its grains' wall and body contacts in index
-        // order (energies, body forces, the deepest overlap) and starts their loads; the chunks
-        // are combined in order below: the same bits for any thread count.
-        scratch.loads.resize(n, GrainLoad::default());
-        let mut totals: Vec<GrainTotals> = scratch
-            .loads
-            .par_chunks_mut(GRAIN_CHUNK)
-            .zip(self.ext_touched.par_chunks_mut(GRAIN_CHUNK))
-            .zip(self.ext_hist.par_chunks_mut(GRAIN_CHUNK * chunk))
-            .zip(scratch.ext_records.par_chunks_mut(GRAIN_CHUNK * chunk))
-            .zip(scratch.body_force.par_chunks_mut(GRAIN_CHUNK * nb))
-            .enumerate()
-            .map(|(c, ((((loads, touched), hist), recs), forces))| {
-                let mut t = GrainTotals::default();
-                for (k, load) in loads.iter_mut().enumerate() {
-                    let g = c * GRAIN_CHUNK + k;
-                    let body_force = &mut forces[k * nb..][..nb];
-                    let s = wall_and_body_load(
-                        g,
-                        &mut touched[k],
-                        &mut hist[k * chunk..][..chunk],
-                        &mut recs[k * chunk..][..chunk],
-                        body_force,
-                    );
-                    *load = GrainLoad {
-                        force: s.force,
-                        torque: s.torque,
-                        contact_force_sum: s.contact_force_sum,
+        // The stored pair forces of grain `g` added to its load in CSR order; a pair out of
+        // contact adds nothing (see `GrainLoad::add`).
+        let start = &self.adjacency_start;
+        let adjacency = &self.adjacency;
+        let gather = |load: &mut GrainLoad, g: usize, results: &[PairForce]| {
+            let centre = shapes[g].center();
+            for &e in &adjacency[start[g] as usize..start[g + 1] as usize] {
+                let r = &results[(e & !(1 << 31)) as usize];
+                if r.force2 != DVec3::ZERO {
+                    let f = if e & (1 << 31) != 0 {
+                        r.force2
+                    } else {
+                        -r.force2
                     };
-                    t.elastic += s.elastic;
-                    t.dissipated += s.dissipated;
-                    t.power += s.power;
-                    // (Without kinematic bodies the one slot per grain stays zero: not read.)
-                    if !bodies.is_empty() {
-                        for (f, b) in t.body_force.iter_mut().zip(body_force.iter()) {
-                            *f += *b;
+                    load.add(f, r.point, centre);
+                }
+            }
+        };
+        let weight = |g: usize| {
+            if gravity_on[g] {
+                cfg.gravity * masses[g]
+            } else {
+                DVec3::ZERO
+            }
+        };
+        // Grains in fixed chunks: each chunk sums its grains' wall and body contacts in index
+        // order (energies, body forces, the deepest overlap) into their loads; given the stored
+        // pair forces, it then gathers those and adds the complete loads to the unbalanced-force
+        // sums and the watchdog's first non-finite grain (of a serial scan). The chunks are
+        // combined in order below: the same bits for any thread count.
+        let grain_pass = |stored: Option<&[PairForce]>,
+                          loads: &mut [GrainLoad],
+                          touched: &mut [bool],
+                          hist: &mut [ContactHistory],
+                          recs: &mut [Option<ContactRecord>],
+                          forces: &mut [DVec3]|
+         -> Vec<GrainTotals> {
+            loads
+                .par_chunks_mut(GRAIN_CHUNK)
+                .zip(touched.par_chunks_mut(GRAIN_CHUNK))
+                .zip(hist.par_chunks_mut(GRAIN_CHUNK * chunk))
+                .zip(recs.par_chunks_mut(GRAIN_CHUNK * chunk))
+                .zip(forces.par_chunks_mut(GRAIN_CHUNK * nb))
+                .enumerate()
+                .map(|(c, ((((loads, touched), hist), recs), forces))| {
+                    let mut t = GrainTotals::default();
+                    for (k, load) in loads.iter_mut().enumerate() {
+                        let g = c * GRAIN_CHUNK + k;
+                        let body_force = &mut forces[k * nb..][..nb];
+                        let s = wall_and_body_load(
+                            g,
+                            &mut touched[k],
+                            &mut hist[k * chunk..][..chunk],
+                            &mut recs[k * chunk..][..chunk],
+                            body_force,
+                        );
+                        *load = GrainLoad {
+                            force: s.force,
+                            torque: s.torque,
+                            contact_force_sum: s.contact_force_sum,
+                        };
+                        t.elastic += s.elastic;
+                        t.dissipated += s.dissipated;
+                        t.power += s.power;
+                        // (Without kinematic bodies the one slot per grain stays zero: not read.)
+                        if !bodies.is_empty() {
+                            for (f, b) in t.body_force.iter_mut().zip(body_force.iter()) {
+                                *f += *b;
+                            }
+                        }
+                        if s.depth_ratio > t.worst.0 {
+                            t.worst = (s.depth_ratio, g);
+                        }
+                        if let Some(results) = stored {
+                            gather(load, g, results);
+                            t.add_load(load, weight(g), g);
                         }
                     }
-                    if s.depth_ratio > t.worst.0 {
-                        t.worst = (s.depth_ratio, g);
-                    }
-                }
-                t
-            })
-            .collect();
+                    t
+                })
+                .collect()
+        };
+        // On one thread the walls and bodies go first, and each pair adds its force to the
+        // loads as it is solved (below).
+        let one_thread = rayon::current_num_threads() == 1;
+        scratch.loads.resize(n, GrainLoad::default());
+        let mut totals = if one_thread {
+            grain_pass(
+                None,
+                &mut scratch.loads,
+                &mut self.ext_touched,
+                &mut self.ext_hist,
+                &mut scratch.ext_records,
+                &mut scratch.body_force,
+            )
+        } else {
+            Vec::new()
+        };
         times.grains += clock.lap();
 
         // 4. Narrow phase over candidate pairs, each with its own history slot.
@@ -1185,7 +1253,6 @@ impl Simulation {
         // written only on recorded steps: they are the larger part of the per-pair output, and
         // memory traffic is what the step costs at large N.
         const PAIR_CHUNK: usize = 1024;
-        let one_thread = rayon::current_num_threads() == 1;
         let chunk_of_pairs =
             |c: usize,
              pc: &[(u32, u32)],
@@ -1264,48 +1331,30 @@ impl Simulation {
         };
         times.narrow += clock.lap();
 
-        // 5. Per grain, in the same fixed chunks: the gather of the stored pair forces in CSR
-        // order (when the pairs ran in parallel), then the unbalanced-force sums and the first
-        // grain with a non-finite load (the watchdog's answer of a serial scan).
-        let results = &scratch.results;
-        let start = &self.adjacency_start;
-        let adjacency = &self.adjacency;
-        totals
-            .par_iter_mut()
-            .zip(scratch.loads.par_chunks_mut(GRAIN_CHUNK))
-            .enumerate()
-            .for_each(|(c, (t, loads))| {
-                for (k, load) in loads.iter_mut().enumerate() {
-                    let g = c * GRAIN_CHUNK + k;
-                    if !one_thread {
-                        let centre = shapes[g].center();
-                        for &e in &adjacency[start[g] as usize..start[g + 1] as usize] {
-                            let r = &results[(e & !(1 << 31)) as usize];
-                            // A pair out of contact adds nothing (see `GrainLoad::add`).
-                            if r.force2 != DVec3::ZERO {
-                                let f = if e & (1 << 31) != 0 {
-                                    r.force2
-                                } else {
-                                    -r.force2
-                                };
-                                load.add(f, r.point, centre);
-                            }
-                        }
+        // 5. Per grain, the complete loads: on one thread, their unbalanced-force sums and the
+        // first grain with a non-finite one; on more, the walls and bodies, then the gather of
+        // the stored pair forces and the same sums (the pass above).
+        if one_thread {
+            totals
+                .par_iter_mut()
+                .zip(scratch.loads.par_chunks(GRAIN_CHUNK))
+                .enumerate()
+                .for_each(|(c, (t, loads))| {
+                    for (k, load) in loads.iter().enumerate() {
+                        let g = c * GRAIN_CHUNK + k;
+                        t.add_load(load, weight(g), g);
                     }
-                    let weight = if gravity_on[g] {
-                        cfg.gravity * masses[g]
-                    } else {
-                        DVec3::ZERO
-                    };
-                    t.net += (load.force + weight).length();
-                    t.contact += load.contact_force_sum;
-                    if t.non_finite.is_none()
-                        && !(load.force.is_finite() && load.torque.is_finite())
-                    {
-                        t.non_finite = Some(g);
-                    }
-                }
-            });
+                });
+        } else {
+            totals = grain_pass(
+                Some(&scratch.results),
+                &mut scratch.loads,
+                &mut self.ext_touched,
+                &mut self.ext_hist,
+                &mut scratch.ext_records,
+                &mut scratch.body_force,
+            );
+        }
         let loads = &scratch.loads;
         times.grains += clock.lap();
 
