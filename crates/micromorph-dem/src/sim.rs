@@ -1295,6 +1295,9 @@ impl Simulation {
             scratch.pair_records.clear();
             scratch.pair_records.resize(pairs.len(), None);
         }
+        if !one_thread {
+            scratch.results.resize(pairs.len(), PairForce::default());
+        }
         let summaries: Vec<PairSummary> = if one_thread {
             let loads = &mut scratch.loads;
             let mut recs = scratch.pair_records.chunks_mut(PAIR_CHUNK);
@@ -1308,7 +1311,6 @@ impl Simulation {
                 })
                 .collect()
         } else if record {
-            scratch.results.resize(pairs.len(), PairForce::default());
             pairs
                 .par_chunks(PAIR_CHUNK)
                 .zip(self.pair_hist.par_chunks_mut(PAIR_CHUNK))
@@ -1320,7 +1322,6 @@ impl Simulation {
                 })
                 .collect()
         } else {
-            scratch.results.resize(pairs.len(), PairForce::default());
             pairs
                 .par_chunks(PAIR_CHUNK)
                 .zip(self.pair_hist.par_chunks_mut(PAIR_CHUNK))
