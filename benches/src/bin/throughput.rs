@@ -121,8 +121,17 @@ fn settled(ellipsoids: bool, n: usize) -> Simulation {
     config.reorder_every = 10;
     let kind = if ellipsoids { "ellipsoids" } else { "spheres" };
     let path = std::path::PathBuf::from(format!("target/beds/{kind}_{n}.ckpt"));
-    if let Ok(sim) = Simulation::read_checkpoint(config.clone(), &path) {
-        return sim;
+    match Simulation::read_checkpoint(config.clone(), &path) {
+        Ok(sim) => return sim,
+        // Depositing takes minutes to an hour: say why the cached bed is not used.
+        Err(e) if path.exists() => eprintln!(
+            "throughput: the cached bed {} is not used ({e}); depositing it again",
+            path.display()
+        ),
+        Err(_) => eprintln!(
+            "throughput: no cached bed at {}; depositing it (once)",
+            path.display()
+        ),
     }
     let top = DVec3::new(side, side, 10.0);
     let spec = BedSpec {
