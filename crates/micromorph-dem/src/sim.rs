@@ -150,10 +150,10 @@ struct GrainLoad {
 }
 
 impl GrainLoad {
-    /// Adds the pair force `f` (N) acting at `point` on the grain centred at `centre`: the one
-    /// place both the one-thread pair loop and the gather add pair forces, so they agree to the
-    /// bit. Callers skip a zero force: the sums start at +0 and adding ±0 to +0 or to a
-    /// non-zero number changes nothing, so skipping it keeps the bits too.
+    /// Adds the contact force `f` (N) acting at `point` on the grain centred at `centre`: the
+    /// one place walls, bodies, the one-thread pair loop and the gather add forces, so the two
+    /// pair paths agree to the bit. Both pair paths skip a pair out of contact (a zero force):
+    /// the sums start at +0, and adding ±0 to +0 or to a non-zero number changes nothing.
     #[inline]
     fn add(&mut self, f: DVec3, point: DVec3, centre: DVec3) {
         self.force += f;
@@ -180,17 +180,15 @@ const GRAIN_CHUNK: usize = 1024;
 /// minor semi-axis). Its pair contacts' energies are summed per pair chunk instead.
 #[derive(Clone, Copy, Debug, Default)]
 struct GrainSums {
-    force: DVec3,
-    torque: DVec3,
+    load: GrainLoad,
     elastic: f64,
     dissipated: f64,
     power: f64,
-    contact_force_sum: f64,
     depth_ratio: f64,
 }
 
-/// What one chunk of grains adds up to (wall and body energies, body forces; after the pair
-/// forces, the unbalanced-force sums) and what the watchdog needs from it: the first grain with
+/// What one chunk of grains adds up to (wall and body energies, body forces; with the complete
+/// loads, the unbalanced-force sums) and what the watchdog needs from it: the first grain with
 /// a non-finite force or torque and the deepest wall or body overlap (ratio, grain; ties to the
 /// lower index).
 #[derive(Clone, Copy, Debug, Default)]
@@ -979,11 +977,9 @@ impl Simulation {
                     elapsed.max(f64::MIN_POSITIVE),
                 );
                 let f = -r.force;
-                s.force += f;
-                s.torque += torque_about(geom.point, me.centre, f);
+                s.load.add(f, geom.point, me.centre);
                 s.elastic += r.elastic_energy;
                 s.dissipated += r.dissipated;
-                s.contact_force_sum += f.length();
                 s.depth_ratio = s.depth_ratio.max(geom.depth / shape.min_semi_axis());
                 *slot = record.then_some(ContactRecord {
                     grain: g as u32,
@@ -1115,11 +1111,7 @@ impl Simulation {
                             &mut recs[k * chunk..][..chunk],
                             body_force,
                         );
-                        *load = GrainLoad {
-                            force: s.force,
-                            torque: s.torque,
-                            contact_force_sum: s.contact_force_sum,
-                        };
+                        *load = s.load;
                         t.elastic += s.elastic;
                         t.dissipated += s.dissipated;
                         t.power += s.power;

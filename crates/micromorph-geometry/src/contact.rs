@@ -155,7 +155,7 @@ pub struct ContactGeometry {
     /// Midpoint of the two surface points: where forces act (m).
     pub point: DVec3,
     /// Radius-of-curvature tensor of body 1 at `point1` (m); `curvature1 · normal = 0`. Zero
-    /// from [`ellipsoid_ellipsoid_without_tensors`] for a pair that is not two spheres.
+    /// from [`ellipsoid_ellipsoid_without_tensors`].
     pub curvature1: DMat3,
     /// Radius-of-curvature tensor of body 2 at `point2` (m); zero for a plane (infinite radius),
     /// and zero like `curvature1` from [`ellipsoid_ellipsoid_without_tensors`].
