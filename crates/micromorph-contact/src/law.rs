@@ -214,8 +214,9 @@ fn sin_and_versine(x: f64) -> (f64, f64) {
     if x.abs() < 1e-3 {
         let x2 = x * x;
         (
-            x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0)),
-            0.5 * x2 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0)),
+            // Reciprocal constants: a multiplication where a division by 6 would stall.
+            x * (1.0 - x2 * (1.0 / 6.0) * (1.0 - x2 * (1.0 / 20.0))),
+            0.5 * x2 * (1.0 - x2 * (1.0 / 12.0) * (1.0 - x2 * (1.0 / 30.0))),
         )
     } else {
         // 1 − cos x = sin²x / (1 + cos x) keeps its digits where the difference would cancel.

@@ -192,11 +192,52 @@ pub(crate) fn tangent_det(w: &DMat3) -> f64 {
     (x.x * y.y - x.y * x.y) + (x.x * z.z - x.z * x.z) + (y.y * z.z - y.z * y.z)
 }
 
-/// Hertz effective radius `R* = 1/√det(W₁⁻¹ + W₂⁻¹)` of two curved surfaces, computed as
-/// `√(det W₁ det W₂ / det(W₁ + W₂))` (since `W₁⁻¹ + W₂⁻¹ = W₁⁻¹ (W₁ + W₂) W₂⁻¹` in the plane).
-#[inline(always)]
-pub(crate) fn effective_radius(w1: &DMat3, w2: &DMat3) -> f64 {
-    (tangent_det(w1) * tangent_det(w2) / tangent_det(&(*w1 + *w2))).sqrt()
+/// The two radius-of-curvature tensors at one evaluation, restricted to its tangent plane and
+/// written in the orthonormal basis `(t1, t2)` of that plane: `[W₁₁, W₁₂, W₂₂]` of each body
+/// (m). The Newton step's Hessian is their sum minus `δ I`, and the Hertz effective radius is
+/// read from them, so a solve that converges without moving its last normal builds them once.
+#[derive(Clone, Copy)]
+struct TangentCurvatures {
+    t1: DVec3,
+    t2: DVec3,
+    w1: [f64; 3],
+    w2: [f64; 3],
+}
+
+impl TangentCurvatures {
+    /// At evaluation `e`: `W t = (M t − u (u·t))/σ` for each body and basis vector.
+    #[inline(always)]
+    fn at(m1: &DMat3, m2: &DMat3, e: &Eval) -> Self {
+        let (t1, t2) = e.n.any_orthonormal_pair();
+        let (u1t1, u1t2) = (e.u1.dot(t1), e.u1.dot(t2));
+        let (u2t1, u2t2) = (e.u2.dot(t1), e.u2.dot(t2));
+        let (m1t1, m1t2) = (*m1 * t1, *m1 * t2);
+        let (m2t1, m2t2) = (*m2 * t1, *m2 * t2);
+        let (r1, r2) = (e.r1, e.r2);
+        TangentCurvatures {
+            t1,
+            t2,
+            w1: [
+                (t1.dot(m1t1) - u1t1 * u1t1) * r1,
+                (t1.dot(m1t2) - u1t1 * u1t2) * r1,
+                (t2.dot(m1t2) - u1t2 * u1t2) * r1,
+            ],
+            w2: [
+                (t1.dot(m2t1) - u2t1 * u2t1) * r2,
+                (t1.dot(m2t2) - u2t1 * u2t2) * r2,
+                (t2.dot(m2t2) - u2t2 * u2t2) * r2,
+            ],
+        }
+    }
+
+    /// Hertz effective radius `R* = 1/√det(W₁⁻¹ + W₂⁻¹)` (m), computed as
+    /// `√(det W₁ det W₂ / det(W₁ + W₂))` (since `W₁⁻¹ + W₂⁻¹ = W₁⁻¹ (W₁ + W₂) W₂⁻¹`).
+    #[inline(always)]
+    fn effective_radius(&self) -> f64 {
+        let det = |w: [f64; 3]| w[0] * w[2] - w[1] * w[1];
+        let (a, b) = (self.w1, self.w2);
+        (det(a) * det(b) / det([a[0] + b[0], a[1] + b[1], a[2] + b[2]])).sqrt()
+    }
 }
 
 /// One evaluation of `δ` and the support offsets at a direction.
@@ -340,6 +381,8 @@ fn solve<const TENSORS: bool>(
     let mut iterations = 0;
     let mut converged = false;
     let mut prev_newton_theta2: Option<f64> = None;
+    // The tangent-plane curvatures at `cur`, when the loop built them there.
+    let mut curvatures_of_cur: Option<TangentCurvatures> = None;
 
     while iterations < options.max_iterations {
         if options.stop_when_separated && cur.delta < 0.0 {
@@ -347,19 +390,15 @@ fn solve<const TENSORS: bool>(
         }
         iterations += 1;
         let n = cur.n;
-        let (t1, t2) = n.any_orthonormal_pair();
+        let tc = TangentCurvatures::at(&m1, &m2, &cur);
+        let (t1, t2) = (tc.t1, tc.t2);
         let grad3 = cur.u1 + cur.u2 - d;
         let g = [t1.dot(grad3), t2.dot(grad3)];
-
-        // Tangential Hessian W₁ + W₂ − δI in the basis (t1, t2); W t = (M t − u (u·t))/σ.
-        let (u1t1, u1t2) = (cur.u1.dot(t1), cur.u1.dot(t2));
-        let (u2t1, u2t2) = (cur.u2.dot(t1), cur.u2.dot(t2));
-        let (m1t1, m1t2) = (m1 * t1, m1 * t2);
-        let (m2t1, m2t2) = (m2 * t1, m2 * t2);
-        let (r1, r2) = (cur.r1, cur.r2);
-        let h11 = (t1.dot(m1t1) - u1t1 * u1t1) * r1 + (t1.dot(m2t1) - u2t1 * u2t1) * r2 - cur.delta;
-        let h12 = (t1.dot(m1t2) - u1t1 * u1t2) * r1 + (t1.dot(m2t2) - u2t1 * u2t2) * r2;
-        let h22 = (t2.dot(m1t2) - u1t2 * u1t2) * r1 + (t2.dot(m2t2) - u2t2 * u2t2) * r2 - cur.delta;
+        // Tangential Hessian W₁ + W₂ − δI in the basis (t1, t2).
+        let h11 = tc.w1[0] + tc.w2[0] - cur.delta;
+        let h12 = tc.w1[1] + tc.w2[1];
+        let h22 = tc.w1[2] + tc.w2[2] - cur.delta;
+        curvatures_of_cur = Some(tc);
 
         // The gradient sums terms of size ~|d| + σ₁ + σ₂; below this it is round-off, and no
         // f64 iteration can place the normal better (flat minima near branch points).
@@ -422,6 +461,7 @@ fn solve<const TENSORS: bool>(
             pure_newton = false;
         }
         cur = next;
+        curvatures_of_cur = None;
         let theta2 = full2 * frac * frac;
         if theta2 <= tol2 {
             converged = true;
@@ -446,12 +486,14 @@ fn solve<const TENSORS: bool>(
     if options.stop_when_separated && cur.delta < 0.0 {
         return separated(c1, d, cur, iterations);
     }
+    let curvatures = curvatures_of_cur.unwrap_or_else(|| TangentCurvatures::at(&m1, &m2, &cur));
     finish::<TENSORS>(
         c1,
         d,
         &m1,
         &m2,
         cur,
+        &curvatures,
         iterations,
         if converged {
             ContactStatus::Converged
@@ -552,29 +594,37 @@ fn separated(c1: DVec3, d: DVec3, e: Eval, iterations: u32) -> ContactGeometry {
     }
 }
 
-/// The contact geometry at the converged evaluation `e`; the curvature tensors are returned
-/// when `TENSORS`, else left zero (the effective radius is built from them either way).
+/// The contact geometry at the converged evaluation `e`, whose tangent-plane curvatures are
+/// `curvatures`; the 3 × 3 curvature tensors are built only when `TENSORS`, else left zero.
+#[allow(clippy::too_many_arguments)]
 fn finish<const TENSORS: bool>(
     c1: DVec3,
     d: DVec3,
     m1: &DMat3,
     m2: &DMat3,
     e: Eval,
+    curvatures: &TangentCurvatures,
     iterations: u32,
     status: ContactStatus,
 ) -> ContactGeometry {
-    let curvature1 = curvature_tensor(*m1, e.u1, e.r1);
-    let curvature2 = curvature_tensor(*m2, e.u2, e.r2);
     let rel2 = d - e.u2;
+    let (curvature1, curvature2) = if TENSORS {
+        (
+            curvature_tensor(*m1, e.u1, e.r1),
+            curvature_tensor(*m2, e.u2, e.r2),
+        )
+    } else {
+        (DMat3::ZERO, DMat3::ZERO)
+    };
     ContactGeometry {
         depth: e.delta,
         normal: e.n,
         point1: c1 + e.u1,
         point2: c1 + rel2,
         point: c1 + 0.5 * (e.u1 + rel2),
-        curvature1: if TENSORS { curvature1 } else { DMat3::ZERO },
-        curvature2: if TENSORS { curvature2 } else { DMat3::ZERO },
-        effective_radius: effective_radius(&curvature1, &curvature2),
+        curvature1,
+        curvature2,
+        effective_radius: curvatures.effective_radius(),
         iterations,
         status,
     }

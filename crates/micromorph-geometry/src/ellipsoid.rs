@@ -95,13 +95,22 @@ impl Ellipsoid {
             }
         }
         Self::check_center(center)?;
-        let norm = q.length();
-        if norm <= 1e-150 {
-            return Err(ShapeError::ZeroQuaternion(wxyz));
-        }
+        let n2 = q.length_squared();
+        let unit = if (n2 - 1.0).abs() < 1e-8 {
+            // An integrator's unit quaternion (every step of a run comes here): one Newton step
+            // of 1/√(q·q) from 1, exact to round-off this close to unit length, and no root or
+            // division.
+            q * (1.5 - 0.5 * n2)
+        } else {
+            let norm = n2.sqrt();
+            if norm <= 1e-150 {
+                return Err(ShapeError::ZeroQuaternion(wxyz));
+            }
+            q / norm
+        };
         let mut e = Ellipsoid {
             center,
-            orientation: q / norm,
+            orientation: unit,
             semi_axes,
             shape: [0.0; 6],
         };
@@ -132,12 +141,17 @@ impl Ellipsoid {
         }
         let r = DMat3::from_quat(self.orientation);
         let a2 = self.semi_axes * self.semi_axes;
-        // M = R diag(a²) Rᵀ, built column by column and symmetrised exactly.
-        let rd = DMat3::from_cols(r.x_axis * a2.x, r.y_axis * a2.y, r.z_axis * a2.z);
-        let m = rd * r.transpose();
-        let m = (m + m.transpose()) * 0.5;
+        // M = R diag(a²) Rᵀ, each entry of the upper triangle summed once, M_ij = Σ_k R_ik a_k² R_jk:
+        // symmetric by construction, with half the products of the full matrix product.
+        let (x, y, z) = (r.x_axis, r.y_axis, r.z_axis); // the body axes: R_ik = axis_k[i]
+        let (xa, ya, za) = (x * a2.x, y * a2.y, z * a2.z);
         self.shape = [
-            m.x_axis.x, m.y_axis.x, m.z_axis.x, m.y_axis.y, m.z_axis.y, m.z_axis.z,
+            xa.x * x.x + ya.x * y.x + za.x * z.x,
+            xa.x * x.y + ya.x * y.y + za.x * z.y,
+            xa.x * x.z + ya.x * y.z + za.x * z.z,
+            xa.y * x.y + ya.y * y.y + za.y * z.y,
+            xa.y * x.z + ya.y * y.z + za.y * z.z,
+            xa.z * x.z + ya.z * y.z + za.z * z.z,
         ];
     }
 

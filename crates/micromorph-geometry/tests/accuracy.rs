@@ -267,3 +267,53 @@ fn planes_random_normals_and_lying_flat() {
         }
     }
 }
+
+/// The Hertz effective radius against its closed form at two poles: body 1 (semi-axes a, b, c,
+/// unrotated) under body 2 (a′, b′, c′, turned by θ about the common z axis), pole to pole.
+/// There the radius-of-curvature tensors are diag(a²/c, b²/c) and the turned diag(a′²/c′,
+/// b′²/c′), so `R* = √(det W₁ det W₂ / det(W₁ + W₂))` is written out by hand here, cold and
+/// warm, with and without the 3 × 3 tensors, at the kernel's and at the DEM's tolerance.
+#[test]
+fn effective_radius_at_crossed_poles_is_the_closed_form() {
+    use micromorph_geometry::ellipsoid_ellipsoid_without_tensors;
+    let (a1, a2) = (DVec3::new(1.0, 0.8, 0.6), DVec3::new(0.7, 1.3, 0.9));
+    for theta in [0.0f64, 0.4, 1.1, std::f64::consts::FRAC_PI_2] {
+        for overlap in [1e-6, 1e-3, 0.05] {
+            let e1 = body(DVec3::ZERO, DQuat::IDENTITY, a1);
+            let centre2 = DVec3::new(0.0, 0.0, a1.z + a2.z - overlap);
+            let e2 = body(centre2, DQuat::from_rotation_z(theta), a2);
+            let (r1x, r1y) = (a1.x * a1.x / a1.z, a1.y * a1.y / a1.z);
+            let (r2x, r2y) = (a2.x * a2.x / a2.z, a2.y * a2.y / a2.z);
+            let (co, si) = (theta.cos(), theta.sin());
+            // W₂ = R diag(r2x, r2y) Rᵀ in the plane.
+            let w2 = [
+                r2x * co * co + r2y * si * si,
+                (r2x - r2y) * co * si,
+                r2x * si * si + r2y * co * co,
+            ];
+            let sum = [r1x + w2[0], w2[1], r1y + w2[2]];
+            let det_sum = sum[0] * sum[2] - sum[1] * sum[1];
+            let want = (r1x * r1y * r2x * r2y / det_sum).sqrt();
+            for options in [SolverOptions::default(), SolverOptions::dem()] {
+                for warm in [None, Some(DVec3::new(1e-4, -2e-4, 1.0))] {
+                    for c in [
+                        ellipsoid_ellipsoid(&e1, &e2, warm, &options),
+                        ellipsoid_ellipsoid_without_tensors(&e1, &e2, warm, &options),
+                    ] {
+                        assert_eq!(c.status, ContactStatus::Converged, "θ {theta}");
+                        assert!(
+                            (c.depth - overlap).abs() <= 1e-12,
+                            "θ {theta}: depth {:e}",
+                            c.depth
+                        );
+                        assert!(
+                            (c.effective_radius - want).abs() <= 1e-9 * want,
+                            "θ {theta}, overlap {overlap}, warm {warm:?}: R* {} against {want}",
+                            c.effective_radius
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

@@ -26,18 +26,44 @@ fn half_angle_sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
-/// Rotates about body axis `axis` (0, 1, 2) by `h L_axis / I_axis`: orientation `q` (body to
-/// world) and body-frame angular momentum `l` are updated in place.
+/// `(sin φ, cos φ, sin(φ/2), cos(φ/2))` for one sub-rotation. A DEM step turns a grain by
+/// far less than 0.02 rad, where Taylor series (sines to the 7th power, cosines to the 8th, both
+/// of φ and of φ/2; next terms below 1e-19 of the value) are exact to round-off. The full
+/// angle and the half angle come from independent series of φ², so the body-frame momentum's
+/// update (full angle) does not wait for the quaternion's factors (half angle): six
+/// sub-rotations in a row make this the rotor's critical chain.
 #[inline(always)]
-fn sub_rotation(q: &mut DQuat, l: &mut DVec3, inv_inertia: DVec3, axis: usize, h: f64) {
-    let phi = h * l[axis] * inv_inertia[axis];
-    let (s, c) = half_angle_sin_cos(0.5 * phi);
-    let (sf, cf) = (s * 2.0 * c, c * c - s * s); // sin φ, cos φ from the half angle
+fn rotation_factors(phi: f64) -> (f64, f64, f64, f64) {
+    if phi.abs() < 0.02 {
+        let p2 = phi * phi;
+        let p4 = p2 * p2;
+        // Estrin's scheme: two short chains joined once, instead of one Horner chain.
+        let sf = phi * ((1.0 - p2 * (1.0 / 6.0)) + p4 * ((1.0 / 120.0) - p2 * (1.0 / 5040.0)));
+        let cf =
+            (1.0 - p2 * 0.5) + p4 * (((1.0 / 24.0) - p2 * (1.0 / 720.0)) + p4 * (1.0 / 40320.0));
+        let x2 = 0.25 * p2;
+        let x4 = x2 * x2;
+        let s =
+            (0.5 * phi) * ((1.0 - x2 * (1.0 / 6.0)) + x4 * ((1.0 / 120.0) - x2 * (1.0 / 5040.0)));
+        let c = (1.0 - x2 * 0.5) + x4 * ((1.0 / 24.0) - x2 * (1.0 / 720.0));
+        (sf, cf, s, c)
+    } else {
+        let (s, c) = (0.5 * phi).sin_cos();
+        (2.0 * s * c, c * c - s * s, s, c)
+    }
+}
+
+/// Rotates about body axis `axis` (0, 1, 2) by `φ = L_axis · rate[axis]` (`rate` = sub-step
+/// length over the principal moments, 1/(kg m² s)): orientation `q` (body to world) and
+/// body-frame angular momentum `l` are updated in place.
+#[inline(always)]
+fn sub_rotation(q: &mut DQuat, l: &mut DVec3, rate: DVec3, axis: usize) {
+    let (sf, cf, s, c) = rotation_factors(l[axis] * rate[axis]);
     let (i, j) = ((axis + 1) % 3, (axis + 2) % 3);
     // L_body ← R_axis(φ)ᵀ L_body.
     let (li, lj) = (l[i], l[j]);
     l[i] = cf * li + sf * lj;
-    l[j] = -sf * li + cf * lj;
+    l[j] = cf * lj - sf * li;
     // q ← q ⊗ exp(φ/2 e_axis).
     *q = mul_axis(*q, axis, s, c);
 }
@@ -88,13 +114,19 @@ pub fn rotate_world(q: DQuat, phi: DVec3) -> DQuat {
         let (s, c) = (0.5 * angle).sin_cos();
         (phi * (s / angle), c)
     };
-    let turned = DQuat::from_xyzw(v.x, v.y, v.z, c) * q;
-    let n2 = turned.length_squared();
+    renormalised(DQuat::from_xyzw(v.x, v.y, v.z, c) * q)
+}
+
+/// `q/|q|`; within 1e-8 of unit length (every step of a run: products of unit quaternions)
+/// by one Newton step of `1/√(q·q)` from 1, `1/√n² = 1 − (n² − 1)/2 + O((n² − 1)²)`, which
+/// is exact to round-off there and needs no root or division.
+#[inline(always)]
+fn renormalised(q: DQuat) -> DQuat {
+    let n2 = q.length_squared();
     if (n2 - 1.0).abs() < 1e-8 {
-        // 1/√n² = 1 − (n² − 1)/2 + O((n² − 1)²).
-        turned * (1.5 - 0.5 * n2)
+        q * (1.5 - 0.5 * n2)
     } else {
-        turned.normalize()
+        q.normalize()
     }
 }
 
@@ -116,14 +148,15 @@ pub fn free_rotor(q: &mut DQuat, l_body: &mut DVec3, inertia: DVec3, h: f64) -> 
         }
         return *q * w;
     }
-    sub_rotation(q, l_body, inv, 0, 0.5 * h);
-    sub_rotation(q, l_body, inv, 1, 0.5 * h);
-    sub_rotation(q, l_body, inv, 2, 0.5 * h);
+    let rate = inv * (0.5 * h);
+    sub_rotation(q, l_body, rate, 0);
+    sub_rotation(q, l_body, rate, 1);
+    sub_rotation(q, l_body, rate, 2);
     let mid = *q * (*l_body * inv);
-    sub_rotation(q, l_body, inv, 2, 0.5 * h);
-    sub_rotation(q, l_body, inv, 1, 0.5 * h);
-    sub_rotation(q, l_body, inv, 0, 0.5 * h);
-    *q = q.normalize();
+    sub_rotation(q, l_body, rate, 2);
+    sub_rotation(q, l_body, rate, 1);
+    sub_rotation(q, l_body, rate, 0);
+    *q = renormalised(*q);
     mid
 }
 
@@ -165,6 +198,22 @@ mod tests {
             p = rotate_world(p, axis * (1e-5 * (k % 7) as f64));
         }
         assert!((p.length() - 1.0).abs() <= 2.0 * f64::EPSILON);
+    }
+
+    /// The sub-rotation's series against libm on both sides of their switch at 0.02 rad.
+    #[test]
+    fn rotation_factors_match_the_library() {
+        for phi in [
+            0.0, 1e-9, -4e-5, 3e-3, -0.011, 0.0199, -0.019_999, 0.02, -0.5,
+        ] {
+            let (sf, cf, s, c) = rotation_factors(phi);
+            let (hs, hc) = (0.5 * phi).sin_cos();
+            let eps = f64::EPSILON;
+            assert!((sf - phi.sin()).abs() <= 2.0 * eps * phi.abs(), "sin {phi}");
+            assert!((cf - phi.cos()).abs() <= 2.0 * eps, "cos {phi}");
+            assert!((s - hs).abs() <= 2.0 * eps * hs.abs(), "half sin {phi}");
+            assert!((c - hc).abs() <= 2.0 * eps, "half cos {phi}");
+        }
     }
 
     #[test]
