@@ -7,11 +7,12 @@
 //! 1. prescribed bodies move;
 //! 2. the Verlet list ([`micromorph_broadphase`]) is rebuilt when a grain has moved more than
 //!    skin/2, histories carried across by a sorted merge;
-//! 3. narrow phase in parallel over candidate pairs: common-normal geometry warm-started from the
-//!    stored normal, then the contact law (each pair owns its history slot);
-//! 4. in parallel over grains: walls and kinematic bodies, then the gather of pair forces through a
-//!    CSR adjacency in a fixed order — no atomics, no per-thread buffers, so results are
-//!    **bitwise identical for any number of threads**;
+//! 3. in parallel over grains: walls and kinematic bodies, which start each grain's load;
+//! 4. narrow phase over candidate pairs, one block of grains and their pairs per thread:
+//!    common-normal geometry warm-started from the stored normal, then the contact law (each
+//!    pair owns its history slot), each force added to both grains' loads as it is solved, in
+//!    each grain's own pair order whatever the split — no atomics, no per-thread buffers, so
+//!    results are **bitwise identical for any number of threads**;
 //! 5. a watchdog (overlap / minor semi-axis, non-finite state) that stops the run with a
 //!    diagnosis before anything moves;
 //! 6. leapfrog integration with background damping; energies and solver statistics.
@@ -48,6 +49,7 @@ mod checkpoint;
 mod config;
 mod energy;
 mod guard;
+mod pair_ranges;
 pub mod rng;
 mod sim;
 mod timing;

@@ -16,6 +16,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::config::{DemError, EngineConfig, KinematicBody, Wall};
 use crate::energy::{EnergyLedger, SolverStats};
+use crate::pair_ranges::{self, PairRange};
 use crate::rng::Rng;
 use crate::timing::{Lap, PhaseTimes};
 
@@ -120,16 +121,6 @@ struct PairResult {
     status: Option<(ContactStatus, u32)>,
 }
 
-/// The force of one pair as the gather reads it: the force on body 2 and where it acts (the
-/// gather takes each grain's torque about its own centre, the very product the pair would
-/// compute; the rest of [`PairResult`] is summed per chunk as soon as the pair is solved, so it
-/// never goes to memory).
-#[derive(Clone, Copy, Debug, Default)]
-struct PairForce {
-    force2: DVec3,
-    point: DVec3,
-}
-
 /// What one chunk of pair results adds up to.
 #[derive(Clone, Copy, Debug, Default)]
 struct PairSummary {
@@ -138,6 +129,31 @@ struct PairSummary {
     dissipated: f64,
     /// Deepest overlap ratio and its pair index.
     worst: (f64, usize),
+}
+
+impl PairSummary {
+    /// Adds pair `p`'s result; pairs are added in pair order.
+    #[inline]
+    fn add(&mut self, r: &PairResult, p: usize) {
+        if let Some((status, it)) = r.status {
+            self.stats.add(status, it);
+        }
+        self.elastic += r.elastic;
+        self.dissipated += r.dissipated;
+        if r.depth_ratio > self.worst.0 {
+            self.worst = (r.depth_ratio, p);
+        }
+    }
+}
+
+/// A task's part of one pair chunk's summary. A chunk is summed in pair order from its first
+/// pair; when a task's pairs begin inside a chunk, it keeps their results, and they are added,
+/// in order, to the sum of the task before it.
+enum SummaryPiece {
+    /// A chunk summed from its first pair.
+    Sum(PairSummary),
+    /// The rest of the previous piece's chunk: pair indices and results.
+    Continue(Vec<(usize, PairResult)>),
 }
 
 /// Force and torque on one grain (N, N m, world), what the integrator reads, and the sum of
@@ -151,23 +167,15 @@ struct GrainLoad {
 
 impl GrainLoad {
     /// Adds the contact force `f` (N) acting at `point` on the grain centred at `centre`: the
-    /// one place walls, bodies, the one-thread pair loop and the gather add forces, so the two
-    /// pair paths agree to the bit. Both pair paths skip a pair out of contact (a zero force):
-    /// the sums start at +0, and adding ±0 to +0 or to a non-zero number changes nothing.
+    /// one place walls, bodies and pairs add forces. The pair loop skips a pair out of contact
+    /// (a zero force): the sums start at +0, and adding ±0 to +0 or to a non-zero number
+    /// changes nothing.
     #[inline]
     fn add(&mut self, f: DVec3, point: DVec3, centre: DVec3) {
         self.force += f;
         self.torque += torque_about(point, centre, f);
         self.contact_force_sum += f.length();
     }
-}
-
-/// Where a chunk of solved pairs puts its forces.
-enum PairSink<'a> {
-    /// Stored per pair, for the gather (pairs solved in parallel).
-    Store(&'a mut [PairForce]),
-    /// Added to both grains' loads at once (one thread: pair order is CSR order).
-    Apply(&'a mut [GrainLoad]),
 }
 
 /// Grains per chunk of the per-grain passes; their sums are added in this fixed grouping, so
@@ -315,7 +323,12 @@ struct Scratch {
     masses: Vec<f64>,
     /// Gravity flag of each grain, packed apart for the unbalanced-force sums.
     gravity_on: Vec<bool>,
-    results: Vec<PairForce>,
+    /// Results of the pairs that cross between the narrow phase's tasks, by pair index
+    /// (only those entries are written and read).
+    results: Vec<PairResult>,
+    /// Pair indices of the crossing pairs, and their histories while they are solved.
+    crossing: Vec<usize>,
+    crossing_hist: Vec<ContactHistory>,
     pair_records: Vec<Option<ContactRecord>>,
     loads: Vec<GrainLoad>,
     /// Force of each grain on each kinematic body (`bodies.len()` per grain, at least one slot).
@@ -914,10 +927,8 @@ impl Simulation {
         let nm = cfg.materials.len();
         let record = self.record_contacts;
 
-        // 3. Per grain: walls and kinematic bodies. They start each grain's load, which the pair
-        // forces are then added to in CSR order. They read no pair result, so on one thread
-        // they go first and the pairs add their forces as they are solved; on more, they run in
-        // one pass with the gather after the pairs (no second pass over the grains).
+        // 3. Per grain: walls and kinematic bodies. They read no pair result, so they go first
+        // and start each grain's load; the pairs add their forces to it as they are solved.
         let ext = self.walls.len() + self.bodies.len();
         let chunk = ext.max(1);
         let walls = &self.walls;
@@ -1055,24 +1066,6 @@ impl Simulation {
             *touched = now_touched;
             s
         };
-        // The stored pair forces of grain `g` added to its load in CSR order; a pair out of
-        // contact adds nothing (see `GrainLoad::add`).
-        let start = &self.adjacency_start;
-        let adjacency = &self.adjacency;
-        let gather = |load: &mut GrainLoad, g: usize, results: &[PairForce]| {
-            let centre = shapes[g].center();
-            for &e in &adjacency[start[g] as usize..start[g + 1] as usize] {
-                let r = &results[(e & !(1 << 31)) as usize];
-                if r.force2 != DVec3::ZERO {
-                    let f = if e & (1 << 31) != 0 {
-                        r.force2
-                    } else {
-                        -r.force2
-                    };
-                    load.add(f, r.point, centre);
-                }
-            }
-        };
         let weight = |g: usize| {
             if gravity_on[g] {
                 cfg.gravity * masses[g]
@@ -1081,12 +1074,10 @@ impl Simulation {
             }
         };
         // Grains in fixed chunks: each chunk sums its grains' wall and body contacts in index
-        // order (energies, body forces, the deepest overlap) into their loads; given the stored
-        // pair forces, it then gathers those and adds the complete loads to the unbalanced-force
-        // sums and the watchdog's first non-finite grain (of a serial scan). The chunks are
-        // combined in order below: the same bits for any thread count.
-        let grain_pass = |stored: Option<&[PairForce]>,
-                          loads: &mut [GrainLoad],
+        // order (energies, body forces, the deepest overlap): they start the grains' loads,
+        // which the pairs add to below. The chunks are combined in order below: the same bits
+        // for any thread count.
+        let grain_pass = |loads: &mut [GrainLoad],
                           touched: &mut [bool],
                           hist: &mut [ContactHistory],
                           recs: &mut [Option<ContactRecord>],
@@ -1124,31 +1115,19 @@ impl Simulation {
                         if s.depth_ratio > t.worst.0 {
                             t.worst = (s.depth_ratio, g);
                         }
-                        if let Some(results) = stored {
-                            gather(load, g, results);
-                            t.add_load(load, weight(g), g);
-                        }
                     }
                     t
                 })
                 .collect()
         };
-        // On one thread the walls and bodies go first, and each pair adds its force to the
-        // loads as it is solved (below).
-        let one_thread = rayon::current_num_threads() == 1;
         scratch.loads.resize(n, GrainLoad::default());
-        let mut totals = if one_thread {
-            grain_pass(
-                None,
-                &mut scratch.loads,
-                &mut self.ext_touched,
-                &mut self.ext_hist,
-                &mut scratch.ext_records,
-                &mut scratch.body_force,
-            )
-        } else {
-            Vec::new()
-        };
+        let mut totals = grain_pass(
+            &mut scratch.loads,
+            &mut self.ext_touched,
+            &mut self.ext_hist,
+            &mut scratch.ext_records,
+            &mut scratch.body_force,
+        );
         times.grains += clock.lap();
 
         // 4. Narrow phase over candidate pairs, each with its own history slot.
@@ -1236,118 +1215,154 @@ impl Simulation {
             });
             (result, rec)
         };
-        // Pairs in fixed chunks: each chunk solves its pairs and sums their energies and
-        // statistics in order (the chunks are combined in order below: the same bits for any
-        // thread count). On one thread each pair adds its force to both grains' loads as soon
-        // as it is solved: pair order is each grain's CSR order, so the sums are the gather's
-        // below to the bit, without storing the forces and reading them back. On more threads
-        // the chunks run in parallel and store their forces for the gather. Records are
-        // written only on recorded steps: they are the larger part of the per-pair output, and
-        // memory traffic is what the step costs at large N.
+        // The pairs in one task per thread, each a block of grains with their pairs
+        // (`pair_ranges`). A task adds each pair's force to both grains' loads as soon as it is
+        // solved, in pair order, which is each grain's CSR order. The pairs that cross into a
+        // later block are solved first, in parallel, and each side adds their stored result:
+        // a grain's pairs from earlier blocks before all its others, its pairs to later blocks
+        // after all its others, which is again CSR order. So each load is summed in the same
+        // order for any split, and the energies and statistics in fixed chunks of pairs: the
+        // same bits for any thread count. Records are written only on recorded steps: they are
+        // the larger part of the per-pair output, and memory traffic is what the step costs at
+        // large N.
         const PAIR_CHUNK: usize = 1024;
-        let chunk_of_pairs =
-            |c: usize,
-             pc: &[(u32, u32)],
-             hc: &mut [ContactHistory],
-             mut sink: PairSink<'_>,
-             mut recc: Option<&mut [Option<ContactRecord>]>| {
-                let mut sum = PairSummary::default();
-                for (k, (p, h)) in pc.iter().zip(hc.iter_mut()).enumerate() {
-                    let (r, rec) = solve(p, h);
-                    if let Some((status, it)) = r.status {
-                        sum.stats.add(status, it);
-                    }
-                    sum.elastic += r.elastic;
-                    sum.dissipated += r.dissipated;
-                    if r.depth_ratio > sum.worst.0 {
-                        sum.worst = (r.depth_ratio, c * PAIR_CHUNK + k);
-                    }
-                    match &mut sink {
-                        PairSink::Store(rc) => {
-                            rc[k] = PairForce {
-                                force2: r.force2,
-                                point: r.point,
-                            };
-                        }
-                        PairSink::Apply(loads) => {
-                            if r.force2 != DVec3::ZERO {
-                                let (i, j) = (p.0 as usize, p.1 as usize);
-                                loads[i].add(-r.force2, r.point, shapes[i].center());
-                                loads[j].add(r.force2, r.point, shapes[j].center());
-                            }
-                        }
-                    }
-                    if let Some(recs) = recc.as_deref_mut() {
-                        recs[k] = rec;
-                    }
-                }
-                sum
-            };
+        let ranges = pair_ranges::split(pairs, n, rayon::current_num_threads());
         if record {
             scratch.pair_records.clear();
             scratch.pair_records.resize(pairs.len(), None);
         }
-        if !one_thread {
-            scratch.results.resize(pairs.len(), PairForce::default());
+        let crossing = &mut scratch.crossing;
+        crossing.clear();
+        for r in &ranges {
+            crossing.extend(r.pairs.clone().filter(|&p| r.crosses(pairs[p])));
         }
-        let summaries: Vec<PairSummary> = if one_thread {
-            let loads = &mut scratch.loads;
-            let mut recs = scratch.pair_records.chunks_mut(PAIR_CHUNK);
-            pairs
-                .chunks(PAIR_CHUNK)
-                .zip(self.pair_hist.chunks_mut(PAIR_CHUNK))
-                .enumerate()
-                .map(|(c, (p, h))| {
-                    let rec = if record { recs.next() } else { None };
-                    chunk_of_pairs(c, p, h, PairSink::Apply(loads), rec)
-                })
-                .collect()
-        } else if record {
-            pairs
-                .par_chunks(PAIR_CHUNK)
-                .zip(self.pair_hist.par_chunks_mut(PAIR_CHUNK))
-                .zip(scratch.results.par_chunks_mut(PAIR_CHUNK))
-                .zip(scratch.pair_records.par_chunks_mut(PAIR_CHUNK))
-                .enumerate()
-                .map(|(c, (((p, h), r), rec))| {
-                    chunk_of_pairs(c, p, h, PairSink::Store(r), Some(rec))
-                })
-                .collect()
-        } else {
-            pairs
-                .par_chunks(PAIR_CHUNK)
-                .zip(self.pair_hist.par_chunks_mut(PAIR_CHUNK))
-                .zip(scratch.results.par_chunks_mut(PAIR_CHUNK))
-                .enumerate()
-                .map(|(c, ((p, h), r))| chunk_of_pairs(c, p, h, PairSink::Store(r), None))
-                .collect()
+        if !crossing.is_empty() {
+            let hist = &mut scratch.crossing_hist;
+            hist.clear();
+            hist.extend(crossing.iter().map(|&p| self.pair_hist[p]));
+            let solved: Vec<(PairResult, Option<ContactRecord>)> = crossing
+                .par_iter()
+                .zip(hist.par_iter_mut())
+                .with_min_len(64)
+                .map(|(&p, h)| solve(&pairs[p], h))
+                .collect();
+            scratch.results.resize(pairs.len(), PairResult::default());
+            for ((&p, h), (r, rec)) in crossing.iter().zip(hist.iter()).zip(solved) {
+                self.pair_hist[p] = *h;
+                scratch.results[p] = r;
+                if record {
+                    scratch.pair_records[p] = rec;
+                }
+            }
+        }
+        let results = &scratch.results;
+        let (start, adjacency) = (&self.adjacency_start, &self.adjacency);
+        let range_of_pairs = |range: &PairRange,
+                              loads: &mut [GrainLoad],
+                              hist: &mut [ContactHistory],
+                              mut recs: Option<&mut [Option<ContactRecord>]>|
+         -> Vec<SummaryPiece> {
+            let g0 = range.grains.start;
+            // First the pairs from earlier blocks, which lead each grain's CSR order.
+            if g0 > 0 {
+                for g in range.grains.clone() {
+                    let centre = shapes[g].center();
+                    for &e in &adjacency[start[g] as usize..start[g + 1] as usize] {
+                        let p = (e & !(1 << 31)) as usize;
+                        if e & (1 << 31) == 0 || pairs[p].0 as usize >= g0 {
+                            break;
+                        }
+                        let r = &results[p];
+                        if r.force2 != DVec3::ZERO {
+                            loads[g - g0].add(r.force2, r.point, centre);
+                        }
+                    }
+                }
+            }
+            let mut pieces = Vec::new();
+            for (k, (pair, h)) in pairs[range.pairs.clone()].iter().zip(hist).enumerate() {
+                let p = range.pairs.start + k;
+                let crosses = range.crosses(*pair);
+                let r = if crosses {
+                    results[p]
+                } else {
+                    let (r, rec) = solve(pair, h);
+                    if let Some(recs) = recs.as_deref_mut() {
+                        recs[k] = rec;
+                    }
+                    r
+                };
+                if r.force2 != DVec3::ZERO {
+                    let (i, j) = (pair.0 as usize, pair.1 as usize);
+                    loads[i - g0].add(-r.force2, r.point, shapes[i].center());
+                    if !crosses {
+                        loads[j - g0].add(r.force2, r.point, shapes[j].center());
+                    }
+                }
+                if p.is_multiple_of(PAIR_CHUNK) {
+                    pieces.push(SummaryPiece::Sum(PairSummary::default()));
+                } else if k == 0 {
+                    pieces.push(SummaryPiece::Continue(Vec::new()));
+                }
+                match pieces.last_mut() {
+                    Some(SummaryPiece::Sum(sum)) => sum.add(&r, p),
+                    Some(SummaryPiece::Continue(rest)) => rest.push((p, r)),
+                    None => unreachable!("a piece starts at the first pair"),
+                }
+            }
+            pieces
         };
+        let mut tasks = Vec::with_capacity(ranges.len());
+        let mut loads_rest = &mut scratch.loads[..];
+        let mut hist_rest = &mut self.pair_hist[..];
+        let mut recs_rest = &mut scratch.pair_records[..];
+        for r in &ranges {
+            let (loads, rest) = std::mem::take(&mut loads_rest).split_at_mut(r.grains.len());
+            loads_rest = rest;
+            let (hist, rest) = std::mem::take(&mut hist_rest).split_at_mut(r.pairs.len());
+            hist_rest = rest;
+            let recs = if record {
+                let (recs, rest) = std::mem::take(&mut recs_rest).split_at_mut(r.pairs.len());
+                recs_rest = rest;
+                Some(recs)
+            } else {
+                None
+            };
+            tasks.push((r, loads, hist, recs));
+        }
+        let pieces: Vec<Vec<SummaryPiece>> = tasks
+            .into_par_iter()
+            .with_max_len(1)
+            .map(|(r, loads, hist, recs)| range_of_pairs(r, loads, hist, recs))
+            .collect();
+        let mut summaries: Vec<PairSummary> = Vec::new();
+        for piece in pieces.into_iter().flatten() {
+            match piece {
+                SummaryPiece::Sum(sum) => summaries.push(sum),
+                SummaryPiece::Continue(rest) => {
+                    let sum = summaries
+                        .last_mut()
+                        .expect("a chunk's first pair lies in an earlier task");
+                    for (p, r) in &rest {
+                        sum.add(r, *p);
+                    }
+                }
+            }
+        }
         times.narrow += clock.lap();
 
-        // 5. Per grain, the complete loads: on one thread, their unbalanced-force sums and the
-        // first grain with a non-finite one; on more, the walls and bodies, then the gather of
-        // the stored pair forces and the same sums (the pass above).
-        if one_thread {
-            totals
-                .par_iter_mut()
-                .zip(scratch.loads.par_chunks(GRAIN_CHUNK))
-                .enumerate()
-                .for_each(|(c, (t, loads))| {
-                    for (k, load) in loads.iter().enumerate() {
-                        let g = c * GRAIN_CHUNK + k;
-                        t.add_load(load, weight(g), g);
-                    }
-                });
-        } else {
-            totals = grain_pass(
-                Some(&scratch.results),
-                &mut scratch.loads,
-                &mut self.ext_touched,
-                &mut self.ext_hist,
-                &mut scratch.ext_records,
-                &mut scratch.body_force,
-            );
-        }
+        // 5. Per grain, the complete loads' unbalanced-force sums and the first grain with a
+        // non-finite one, in the grain chunks of the pass above.
+        totals
+            .par_iter_mut()
+            .zip(scratch.loads.par_chunks(GRAIN_CHUNK))
+            .enumerate()
+            .for_each(|(c, (t, loads))| {
+                for (k, load) in loads.iter().enumerate() {
+                    let g = c * GRAIN_CHUNK + k;
+                    t.add_load(load, weight(g), g);
+                }
+            });
         let loads = &scratch.loads;
         times.grains += clock.lap();
 

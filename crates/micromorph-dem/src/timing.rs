@@ -13,9 +13,10 @@ pub struct PhaseTimes {
     pub shapes: f64,
     /// Verlet-list checks and rebuilds with the history merge (s).
     pub broadphase: f64,
-    /// Relative motions and the narrow phase with the contact law over candidate pairs (s).
+    /// Relative motions and the narrow phase with the contact law over candidate pairs, each
+    /// force added to both grains' loads (s).
     pub narrow: f64,
-    /// Per grain: walls, kinematic bodies and the gather of pair forces (s).
+    /// Per grain: walls and kinematic bodies, and the unbalanced-force sums of the loads (s).
     pub grains: f64,
     /// Energy and statistics reductions, the watchdog, contact records (s).
     pub reduce: f64,

@@ -50,11 +50,13 @@ fn run(sim: &mut Simulation, steps: usize) {
 }
 
 #[test]
-fn deposition_is_bitwise_identical_for_one_and_two_threads() {
+fn deposition_is_bitwise_identical_for_any_thread_count() {
     // With reordering by cell at every rebuild, so the permutation is covered too. The grains
     // are thrown at each other and at the walls, so that many pairs are in contact within the
-    // steps: one thread adds each pair's force to both grains as it is solved, two store them
-    // for a gather, and the two must agree to the bit.
+    // steps. Each thread owns a block of grains; the pairs that cross between blocks are solved
+    // first and added from both sides, and pair chunks straddle the blocks (more so with 3 and
+    // 5 threads): every count must agree to the bit, in the state, the energy account, the
+    // solver statistics (all in the checkpoint) and the contact records.
     let make = || {
         let mut cfg = config(2e-6, 5e7, 0.3, 0.0);
         cfg.reorder_every = 1;
@@ -83,12 +85,22 @@ fn deposition_is_bitwise_identical_for_one_and_two_threads() {
                 .iter()
                 .filter(|c| matches!(c.partner, micromorph_dem::Partner::Grain(_)))
                 .count();
-            (sim.checkpoint_bytes(), pairs)
+            (sim.checkpoint_bytes(), sim.contacts().to_vec(), pairs)
         })
     };
-    let ((one, pairs), (two, _)) = (run_with(1), run_with(2));
+    let (one, records, pairs) = run_with(1);
     assert!(pairs > 40, "only {pairs} grain pairs in contact at the end");
-    assert!(one == two, "checkpoints differ between 1 and 2 threads");
+    for threads in [2, 3, 5] {
+        let (state, their_records, _) = run_with(threads);
+        assert!(
+            state == one,
+            "checkpoints differ between 1 and {threads} threads"
+        );
+        assert!(
+            their_records == records,
+            "contact records differ between 1 and {threads} threads"
+        );
+    }
 }
 
 #[test]

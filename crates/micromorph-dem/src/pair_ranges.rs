@@ -1,0 +1,118 @@
+//! The narrow phase's split of the work between threads: contiguous blocks of grains, each with
+//! the pairs whose first grain lies in it.
+//!
+//! The pair list is sorted by (first grain, second grain), so a block of grains owns a
+//! contiguous run of pairs. A task that owns a block adds every pair force to both grains'
+//! loads as soon as the pair is solved, except for *crossing* pairs, whose second grain lies in
+//! a later block: those are solved first, in their own parallel pass, and each side adds
+//! their stored result. In every grain's own pair order (its CSR adjacency), the pairs coming
+//! in from earlier blocks come first and its pairs going out to later blocks come last, so
+//! each grain's load is summed in the same order for any split: the same bits for any thread
+//! count.
+
+use std::ops::Range;
+
+/// One task's share of the narrow phase: a block of grains and the pairs whose first grain
+/// lies in it (indices into the sorted pair list).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct PairRange {
+    /// Grain indices of the block.
+    pub grains: Range<usize>,
+    /// Pair indices whose first grain lies in `grains`.
+    pub pairs: Range<usize>,
+}
+
+impl PairRange {
+    /// True when pair `(i, j)` of this range crosses into a later block.
+    #[inline]
+    pub fn crosses(&self, pair: (u32, u32)) -> bool {
+        pair.1 as usize >= self.grains.end
+    }
+}
+
+/// Splits `n` grains and their sorted `pairs` into at most `parts` contiguous ranges with about
+/// equal numbers of pairs, each starting where the first grain changes. Together the ranges
+/// cover `0..n` and every pair, in order.
+pub(crate) fn split(pairs: &[(u32, u32)], n: usize, parts: usize) -> Vec<PairRange> {
+    let mut bounds = vec![0usize];
+    for t in 1..parts.max(1) {
+        let Some(&(g, _)) = pairs.get(t * pairs.len() / parts) else {
+            break;
+        };
+        let g = g as usize;
+        if g > *bounds.last().unwrap_or(&0) {
+            bounds.push(g);
+        }
+    }
+    bounds.push(n);
+    let first_pair = |g: usize| pairs.partition_point(|&(i, _)| (i as usize) < g);
+    bounds
+        .windows(2)
+        .map(|w| PairRange {
+            grains: w[0]..w[1],
+            pairs: first_pair(w[0])..first_pair(w[1]),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every split covers the grains and the pairs once, in order, and gives each range
+    /// exactly the pairs whose first grain it holds.
+    #[test]
+    fn ranges_cover_grains_and_pairs_in_order() {
+        // Sorted pairs of 50 grains with uneven degrees (grain 7 has many partners).
+        let mut pairs = Vec::new();
+        for i in 0..50u32 {
+            let degree = if i == 7 { 30 } else { i % 4 };
+            for d in 1..=degree {
+                let j = i + d;
+                if j < 50 {
+                    pairs.push((i, j));
+                }
+            }
+        }
+        for parts in [1, 2, 3, 5, 16, 200] {
+            let ranges = split(&pairs, 50, parts);
+            assert!(ranges.len() <= parts.max(1), "{parts}");
+            assert_eq!(ranges[0].grains.start, 0);
+            assert_eq!(ranges[0].pairs.start, 0);
+            assert_eq!(ranges.last().unwrap().grains.end, 50);
+            assert_eq!(ranges.last().unwrap().pairs.end, pairs.len());
+            for w in ranges.windows(2) {
+                assert_eq!(w[0].grains.end, w[1].grains.start);
+                assert_eq!(w[0].pairs.end, w[1].pairs.start);
+                assert!(!w[1].grains.is_empty());
+            }
+            for r in &ranges {
+                for (p, &(i, j)) in pairs.iter().enumerate() {
+                    assert_eq!(r.pairs.contains(&p), r.grains.contains(&(i as usize)));
+                    if r.pairs.contains(&p) {
+                        assert_eq!(r.crosses((i, j)), j as usize >= r.grains.end);
+                    }
+                }
+            }
+        }
+        // Two parts balance the pairs to within one grain's degree.
+        let two = split(&pairs, 50, 2);
+        let (a, b) = (two[0].pairs.len(), two[1].pairs.len());
+        assert!(a.abs_diff(b) <= 2 * 30, "{a} {b}");
+        // No pairs, no grains: one range, empty or whole.
+        assert_eq!(
+            split(&[], 10, 4),
+            vec![PairRange {
+                grains: 0..10,
+                pairs: 0..0
+            }]
+        );
+        assert_eq!(
+            split(&[], 0, 2),
+            vec![PairRange {
+                grains: 0..0,
+                pairs: 0..0
+            }]
+        );
+    }
+}
