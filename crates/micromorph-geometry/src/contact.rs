@@ -240,6 +240,19 @@ impl TangentCurvatures {
     }
 }
 
+/// `w/|w|`, or `None` for a zero direction. A warm start is the last step's unit normal: within
+/// 1e-8 of unit length one Newton step of `1/√(w·w)` from 1 is exact to round-off and spares
+/// the root and the division at the head of every warm solve.
+#[inline(always)]
+fn unit_direction(w: DVec3) -> Option<DVec3> {
+    let n2 = w.length_squared();
+    if (n2 - 1.0).abs() < 1e-8 {
+        Some(w * (1.5 - 0.5 * n2))
+    } else {
+        w.try_normalize()
+    }
+}
+
 /// One evaluation of `δ` and the support offsets at a direction.
 #[derive(Clone, Copy)]
 struct Eval {
@@ -368,9 +381,7 @@ fn solve<const TENSORS: bool>(
     let m1 = e1.shape_matrix();
     let m2 = e2.shape_matrix();
 
-    let warm = warm_start
-        .filter(|w| w.is_finite())
-        .and_then(|w| w.try_normalize());
+    let warm = warm_start.filter(|w| w.is_finite()).and_then(unit_direction);
     let start = match warm {
         Some(n) => n,
         None => cold_start(e1, e2, d),
