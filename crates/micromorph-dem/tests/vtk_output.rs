@@ -64,8 +64,9 @@ fn vtu_files_read_back_with_the_right_counts_and_tensors() {
         }
     }
     assert!(!sim.contacts().is_empty());
-    let dir = std::env::temp_dir().join(format!("mm-vtk-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    // Removed with its files when the test ends.
+    let scratch = tempfile::tempdir().unwrap();
+    let dir = scratch.path();
     let mut pvd = vtk::Pvd::new(&dir.join("particles.pvd"));
     let particles = pvd
         .add(sim.time, "particles", 0, &vtk::particles_vtu(&sim))

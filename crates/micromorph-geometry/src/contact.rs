@@ -381,7 +381,9 @@ fn solve<const TENSORS: bool>(
     let m1 = e1.shape_matrix();
     let m2 = e2.shape_matrix();
 
-    let warm = warm_start.filter(|w| w.is_finite()).and_then(unit_direction);
+    let warm = warm_start
+        .filter(|w| w.is_finite())
+        .and_then(unit_direction);
     let start = match warm {
         Some(n) => n,
         None => cold_start(e1, e2, d),

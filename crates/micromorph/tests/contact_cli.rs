@@ -6,10 +6,9 @@ use std::process::Command;
 use serde_json::{Value, json};
 
 fn run(input: &Value) -> (bool, Value) {
-    let dir =
-        std::env::temp_dir().join(format!("mm-contact-{}-{}", std::process::id(), rand_tag()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let (inp, out) = (dir.join("in.json"), dir.join("out.json"));
+    // Removed when it goes out of scope, after the output is read.
+    let dir = tempfile::tempdir().unwrap();
+    let (inp, out) = (dir.path().join("in.json"), dir.path().join("out.json"));
     std::fs::write(&inp, input.to_string()).unwrap();
     let status = Command::new(env!("CARGO_BIN_EXE_micromorph"))
         .args(["contact", "--cases"])
@@ -22,14 +21,6 @@ fn run(input: &Value) -> (bool, Value) {
         .map(|s| serde_json::from_str(&s).unwrap())
         .unwrap_or(Value::Null);
     (status.success(), v)
-}
-
-fn rand_tag() -> u64 {
-    use std::time::{SystemTime, UNIX_EPOCH};
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .unwrap()
-        .as_nanos() as u64
 }
 
 fn body(c: [f64; 3], a: [f64; 3], q: [f64; 4]) -> Value {

@@ -1,6 +1,6 @@
 //! `micromorph homogenize` end to end on a lattice with a closed-form answer.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use serde_json::{Value, json};
@@ -8,10 +8,12 @@ use serde_json::{Value, json};
 const R: f64 = 1e-3;
 const F: f64 = 2.0;
 
-fn dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mm-homog-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A scratch directory, removed with its files when the test ends.
+fn dir(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("mm-homog-{tag}-"))
+        .tempdir()
+        .unwrap()
 }
 
 /// A 6³ simple cubic lattice of spheres (spacing 2R), force F on every contact.
@@ -76,9 +78,10 @@ xi = "box-centre"
 
 #[test]
 fn a_static_lattice_gives_the_closed_form_and_the_documented_availability() {
-    let d = dir("ok");
+    let scratch = dir("ok");
+    let d = scratch.path();
     let snaps = json!([snapshot(0.0), snapshot(1e-3), snapshot(2e-3)]);
-    let (out, v) = run(&d, &snaps, DOMAIN);
+    let (out, v) = run(d, &snaps, DOMAIN);
     assert!(
         out.status.success(),
         "{}",
@@ -134,7 +137,8 @@ fn a_static_lattice_gives_the_closed_form_and_the_documented_availability() {
 
 #[test]
 fn bad_domain_files_and_snapshots_name_the_key() {
-    let d = dir("bad");
+    let scratch = dir("bad");
+    let d = scratch.path();
     let snaps = json!(snapshot(0.0));
     for (domain, expect) in [
         (format!("{DOMAIN}\nfaec = \"all\"\n"), "faec"),
@@ -151,17 +155,17 @@ fn bad_domain_files_and_snapshots_name_the_key() {
             "max > min",
         ),
     ] {
-        let (out, _) = run(&d, &snaps, &domain);
+        let (out, _) = run(d, &snaps, &domain);
         assert!(!out.status.success());
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(expect), "expected {expect:?} in: {err}");
     }
     let mut bad = snapshot(0.0);
     bad["contacts"][0]["q"] = json!(123_456);
-    let (out, _) = run(&d, &bad, DOMAIN);
+    let (out, _) = run(d, &bad, DOMAIN);
     assert!(String::from_utf8_lossy(&out.stderr).contains("123456"));
     let mut bad = snapshot(0.0);
     bad["particles"][0]["positon"] = json!([0.0, 0.0, 0.0]);
-    let (out, _) = run(&d, &bad, DOMAIN);
+    let (out, _) = run(d, &bad, DOMAIN);
     assert!(String::from_utf8_lossy(&out.stderr).contains("positon"));
 }
