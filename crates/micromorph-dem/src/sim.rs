@@ -1279,14 +1279,15 @@ impl Simulation {
                     }
                 }
             }
-            let mut pieces = Vec::new();
-            for (k, (pair, h)) in pairs[range.pairs.clone()].iter().zip(hist).enumerate() {
-                let p = range.pairs.start + k;
+            // One pair: solved here, or its stored result when it crosses; its force added.
+            let mut pair_step = |p: usize| {
+                let k = p - range.pairs.start;
+                let pair = &pairs[p];
                 let crosses = range.crosses(*pair);
                 let r = if crosses {
                     results[p]
                 } else {
-                    let (r, rec) = solve(pair, h);
+                    let (r, rec) = solve(pair, &mut hist[k]);
                     if let Some(recs) = recs.as_deref_mut() {
                         recs[k] = rec;
                     }
@@ -1299,16 +1300,26 @@ impl Simulation {
                         loads[j - g0].add(r.force2, r.point, shapes[j].center());
                     }
                 }
-                if p.is_multiple_of(PAIR_CHUNK) {
-                    pieces.push(SummaryPiece::Sum(PairSummary::default()));
-                } else if k == 0 {
-                    pieces.push(SummaryPiece::Continue(Vec::new()));
+                r
+            };
+            // The range's pairs cut at the chunk boundaries: a piece that starts a chunk is
+            // summed here; one that starts inside a chunk keeps its results for the sum of the
+            // task before.
+            let mut pieces = Vec::new();
+            let mut a = range.pairs.start;
+            while a < range.pairs.end {
+                let b = (a - a % PAIR_CHUNK + PAIR_CHUNK).min(range.pairs.end);
+                if a.is_multiple_of(PAIR_CHUNK) {
+                    let mut sum = PairSummary::default();
+                    for p in a..b {
+                        sum.add(&pair_step(p), p);
+                    }
+                    pieces.push(SummaryPiece::Sum(sum));
+                } else {
+                    let rest = (a..b).map(|p| (p, pair_step(p))).collect();
+                    pieces.push(SummaryPiece::Continue(rest));
                 }
-                match pieces.last_mut() {
-                    Some(SummaryPiece::Sum(sum)) => sum.add(&r, p),
-                    Some(SummaryPiece::Continue(rest)) => rest.push((p, r)),
-                    None => unreachable!("a piece starts at the first pair"),
-                }
+                a = b;
             }
             pieces
         };
