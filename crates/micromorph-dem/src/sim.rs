@@ -1135,7 +1135,11 @@ impl Simulation {
             .map(|k| self.pair_parameters(k / nm, k % nm, cfg.friction))
             .collect();
         let pairs = self.verlet.pairs();
-        let solve = |&(i, j): &(u32, u32), h: &mut ContactHistory| {
+        // One pair's solve; on a recorded step its contact record goes to `rec` (written in
+        // place: returned with the result it would be copied once more per pair).
+        let solve = |&(i, j): &(u32, u32),
+                     h: &mut ContactHistory,
+                     rec: Option<&mut Option<ContactRecord>>| {
             let (i, j) = (i as usize, j as usize);
             // Not in contact last step: most such pairs still are not, and are rejected
             // exactly without a solve, first when their bounding spheres are apart (one cache
@@ -1157,7 +1161,7 @@ impl Simulation {
                         status: Some((status, 0)),
                         ..Default::default()
                     };
-                    return (r, None);
+                    return r;
                 }
             }
             let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
@@ -1173,7 +1177,7 @@ impl Simulation {
                     status,
                     ..Default::default()
                 };
-                return (r, None);
+                return r;
             }
             let params = &grain_params[grains.material[i] * nm + grains.material[j]];
             let rel = RelativeMotion::new(
@@ -1203,17 +1207,19 @@ impl Simulation {
                 depth_ratio: geom.depth / ell,
                 status,
             };
-            let rec = record.then_some(ContactRecord {
-                grain: i as u32,
-                partner: Partner::Grain(j as u32),
-                point: geom.point,
-                point_grain: geom.point1,
-                point_partner: geom.point2,
-                normal: geom.normal,
-                force: -r.force,
-                depth: geom.depth,
-            });
-            (result, rec)
+            if let Some(rec) = rec {
+                *rec = Some(ContactRecord {
+                    grain: i as u32,
+                    partner: Partner::Grain(j as u32),
+                    point: geom.point,
+                    point_grain: geom.point1,
+                    point_partner: geom.point2,
+                    normal: geom.normal,
+                    force: -r.force,
+                    depth: geom.depth,
+                });
+            }
+            result
         };
         // The pairs in one task per thread, each a block of grains with their pairs
         // (`pair_ranges`). A task adds each pair's force to both grains' loads as soon as it is
@@ -1244,7 +1250,11 @@ impl Simulation {
                 .par_iter()
                 .zip(hist.par_iter_mut())
                 .with_min_len(64)
-                .map(|(&p, h)| solve(&pairs[p], h))
+                .map(|(&p, h)| {
+                    let mut rec = None;
+                    let r = solve(&pairs[p], h, record.then_some(&mut rec));
+                    (r, rec)
+                })
                 .collect();
             scratch.results.resize(pairs.len(), PairResult::default());
             for ((&p, h), (r, rec)) in crossing.iter().zip(hist.iter()).zip(solved) {
@@ -1287,11 +1297,11 @@ impl Simulation {
                 let r = if crosses {
                     results[p]
                 } else {
-                    let (r, rec) = solve(pair, &mut hist[k]);
-                    if let Some(recs) = recs.as_deref_mut() {
-                        recs[k] = rec;
-                    }
-                    r
+                    solve(
+                        pair,
+                        &mut hist[k],
+                        recs.as_deref_mut().map(|recs| &mut recs[k]),
+                    )
                 };
                 if r.force2 != DVec3::ZERO {
                     let (i, j) = (pair.0 as usize, pair.1 as usize);
@@ -1309,16 +1319,21 @@ impl Simulation {
             let mut a = range.pairs.start;
             while a < range.pairs.end {
                 let b = (a - a % PAIR_CHUNK + PAIR_CHUNK).min(range.pairs.end);
-                if a.is_multiple_of(PAIR_CHUNK) {
-                    let mut sum = PairSummary::default();
-                    for p in a..b {
-                        sum.add(&pair_step(p), p);
+                let starts_chunk = a.is_multiple_of(PAIR_CHUNK);
+                let (mut sum, mut rest) = (PairSummary::default(), Vec::new());
+                for p in a..b {
+                    let r = pair_step(p);
+                    if starts_chunk {
+                        sum.add(&r, p);
+                    } else {
+                        rest.push((p, r));
                     }
-                    pieces.push(SummaryPiece::Sum(sum));
-                } else {
-                    let rest = (a..b).map(|p| (p, pair_step(p))).collect();
-                    pieces.push(SummaryPiece::Continue(rest));
                 }
+                pieces.push(if starts_chunk {
+                    SummaryPiece::Sum(sum)
+                } else {
+                    SummaryPiece::Continue(rest)
+                });
                 a = b;
             }
             pieces
