@@ -55,12 +55,67 @@ pub(crate) fn split(pairs: &[(u32, u32)], n: usize, parts: usize) -> Vec<PairRan
         .collect()
 }
 
+/// Where each range's crossing pairs lie, cut for `parts` workers: the span from a range's first
+/// crossing pair to its end (sorted pairs put them at the end of the range: their first grain
+/// is among its last), split into up to `parts` pieces of about equal length, at least 64 pairs
+/// each. Returns (range index, pair span), in pair order.
+pub(crate) fn crossing_spans(
+    ranges: &[PairRange],
+    pairs: &[(u32, u32)],
+    parts: usize,
+) -> Vec<(usize, Range<usize>)> {
+    let mut spans = Vec::new();
+    for (t, r) in ranges.iter().enumerate() {
+        let Some(first) = r.pairs.clone().find(|&p| r.crosses(pairs[p])) else {
+            continue;
+        };
+        let len = r.pairs.end - first;
+        let pieces = parts.min(len.div_ceil(64)).max(1);
+        spans.extend(
+            (0..pieces).map(|k| (t, first + k * len / pieces..first + (k + 1) * len / pieces)),
+        );
+    }
+    spans
+}
+
+/// The disjoint sub-slices of `slice` at the ordered, non-overlapping index spans `spans`.
+pub(crate) fn split_spans<T>(
+    mut slice: &mut [T],
+    spans: impl IntoIterator<Item = Range<usize>>,
+) -> Vec<&mut [T]> {
+    let mut offset = 0;
+    let mut out = Vec::new();
+    for span in spans {
+        let rest = std::mem::take(&mut slice)
+            .split_at_mut(span.start - offset)
+            .1;
+        let (piece, rest) = rest.split_at_mut(span.len());
+        out.push(piece);
+        slice = rest;
+        offset = span.end;
+    }
+    out
+}
+
+/// [`split_spans`] when `on`, else one `None` per span (a buffer that is not written this step).
+pub(crate) fn split_spans_if<T>(
+    on: bool,
+    slice: &mut [T],
+    spans: impl IntoIterator<Item = Range<usize>>,
+) -> Vec<Option<&mut [T]>> {
+    if on {
+        split_spans(slice, spans).into_iter().map(Some).collect()
+    } else {
+        spans.into_iter().map(|_| None).collect()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     /// Every split covers the grains and the pairs once, in order, and gives each range
-    /// exactly the pairs whose first grain it holds.
+    /// exactly the pairs whose first grain it holds; its crossing spans hold its crossing pairs.
     #[test]
     fn ranges_cover_grains_and_pairs_in_order() {
         // Sorted pairs of 50 grains with uneven degrees (grain 7 has many partners).
@@ -95,6 +150,27 @@ mod tests {
                 }
             }
         }
+        // The crossing spans hold every crossing pair of every split, in order, and nothing
+        // before a range's first crossing pair.
+        for parts in [2, 3, 5] {
+            let ranges = split(&pairs, 50, parts);
+            let spans = crossing_spans(&ranges, &pairs, 4);
+            for (p, &pair) in pairs.iter().enumerate() {
+                let t = ranges.iter().position(|r| r.pairs.contains(&p)).unwrap();
+                if ranges[t].crosses(pair) {
+                    assert!(spans.iter().any(|(s, span)| *s == t && span.contains(&p)));
+                }
+            }
+            for w in spans.windows(2) {
+                assert!(w[0].1.end <= w[1].1.start);
+            }
+            for (t, span) in &spans {
+                assert!(
+                    ranges[*t].crosses(pairs[span.start]) || span.start > ranges[*t].pairs.start
+                );
+                assert!(span.end <= ranges[*t].pairs.end);
+            }
+        }
         // Two parts balance the pairs to within one grain's degree.
         let two = split(&pairs, 50, 2);
         let (a, b) = (two[0].pairs.len(), two[1].pairs.len());
@@ -113,6 +189,22 @@ mod tests {
                 grains: 0..0,
                 pairs: 0..0
             }]
+        );
+    }
+}
+
+#[cfg(test)]
+mod split_spans_tests {
+    use super::split_spans;
+
+    #[test]
+    fn sub_slices_are_the_spans() {
+        let mut v: Vec<usize> = (0..20).collect();
+        let pieces = split_spans(&mut v, [2..5, 5..6, 9..15, 19..20]);
+        let got: Vec<Vec<usize>> = pieces.into_iter().map(|p| p.to_vec()).collect();
+        assert_eq!(
+            got,
+            vec![vec![2, 3, 4], vec![5], (9..15).collect(), vec![19]]
         );
     }
 }

@@ -326,9 +326,6 @@ struct Scratch {
     /// Results of the pairs that cross between the narrow phase's tasks, by pair index
     /// (only those entries are written and read).
     results: Vec<PairResult>,
-    /// Pair indices of the crossing pairs, and their histories while they are solved.
-    crossing: Vec<usize>,
-    crossing_hist: Vec<ContactHistory>,
     pair_records: Vec<Option<ContactRecord>>,
     loads: Vec<GrainLoad>,
     /// Force of each grain on each kinematic body (`bodies.len()` per grain, at least one slot).
@@ -1237,33 +1234,32 @@ impl Simulation {
             scratch.pair_records.clear();
             scratch.pair_records.resize(pairs.len(), None);
         }
-        let crossing = &mut scratch.crossing;
-        crossing.clear();
-        for r in &ranges {
-            crossing.extend(r.pairs.clone().filter(|&p| r.crosses(pairs[p])));
-        }
-        if !crossing.is_empty() {
-            let hist = &mut scratch.crossing_hist;
-            hist.clear();
-            hist.extend(crossing.iter().map(|&p| self.pair_hist[p]));
-            let solved: Vec<(PairResult, Option<ContactRecord>)> = crossing
-                .par_iter()
-                .zip(hist.par_iter_mut())
-                .with_min_len(64)
-                .map(|(&p, h)| {
-                    let mut rec = None;
-                    let r = solve(&pairs[p], h, record.then_some(&mut rec));
-                    (r, rec)
-                })
-                .collect();
+        // First the crossing pairs, each solved in place (history, record, result at its pair
+        // index), spread over the threads.
+        let threads = rayon::current_num_threads();
+        let spans = pair_ranges::crossing_spans(&ranges, pairs, threads);
+        if !spans.is_empty() {
             scratch.results.resize(pairs.len(), PairResult::default());
-            for ((&p, h), (r, rec)) in crossing.iter().zip(hist.iter()).zip(solved) {
-                self.pair_hist[p] = *h;
-                scratch.results[p] = r;
-                if record {
-                    scratch.pair_records[p] = rec;
-                }
-            }
+            let pair_spans = || spans.iter().map(|(_, span)| span.clone());
+            let hist = pair_ranges::split_spans(&mut self.pair_hist, pair_spans());
+            let res = pair_ranges::split_spans(&mut scratch.results, pair_spans());
+            let mut recs =
+                pair_ranges::split_spans_if(record, &mut scratch.pair_records, pair_spans());
+            spans
+                .par_iter()
+                .zip(hist)
+                .zip(res)
+                .zip(recs.par_iter_mut())
+                .with_max_len(1)
+                .for_each(|((((t, span), hist), res), recs)| {
+                    let range = &ranges[*t];
+                    for (k, p) in span.clone().enumerate() {
+                        if range.crosses(pairs[p]) {
+                            let rec = recs.as_deref_mut().map(|r| &mut r[k]);
+                            res[k] = solve(&pairs[p], &mut hist[k], rec);
+                        }
+                    }
+                });
         }
         let results = &scratch.results;
         let (start, adjacency) = (&self.adjacency_start, &self.adjacency);
@@ -1289,40 +1285,34 @@ impl Simulation {
                     }
                 }
             }
-            // One pair: solved here, or its stored result when it crosses; its force added.
-            let mut pair_step = |p: usize| {
-                let k = p - range.pairs.start;
-                let pair = &pairs[p];
-                let crosses = range.crosses(*pair);
-                let r = if crosses {
-                    results[p]
-                } else {
-                    solve(
-                        pair,
-                        &mut hist[k],
-                        recs.as_deref_mut().map(|recs| &mut recs[k]),
-                    )
-                };
-                if r.force2 != DVec3::ZERO {
-                    let (i, j) = (pair.0 as usize, pair.1 as usize);
-                    loads[i - g0].add(-r.force2, r.point, shapes[i].center());
-                    if !crosses {
-                        loads[j - g0].add(r.force2, r.point, shapes[j].center());
-                    }
-                }
-                r
-            };
             // The range's pairs cut at the chunk boundaries: a piece that starts a chunk is
             // summed here; one that starts inside a chunk keeps its results for the sum of the
-            // task before.
+            // task before. Each pair is solved here, or its stored result taken when it
+            // crosses, and its force added.
+            let (first, end) = (range.pairs.start, range.pairs.end);
             let mut pieces = Vec::new();
-            let mut a = range.pairs.start;
-            while a < range.pairs.end {
-                let b = (a - a % PAIR_CHUNK + PAIR_CHUNK).min(range.pairs.end);
+            let mut a = first;
+            while a < end {
+                let b = (a - a % PAIR_CHUNK + PAIR_CHUNK).min(end);
                 let starts_chunk = a.is_multiple_of(PAIR_CHUNK);
                 let (mut sum, mut rest) = (PairSummary::default(), Vec::new());
-                for p in a..b {
-                    let r = pair_step(p);
+                let mut piece_recs = recs.as_deref_mut().map(|r| &mut r[a - first..b - first]);
+                let piece = pairs[a..b].iter().zip(&mut hist[a - first..b - first]);
+                for (k, (pair, h)) in piece.enumerate() {
+                    let p = a + k;
+                    let crosses = range.crosses(*pair);
+                    let r = if crosses {
+                        results[p]
+                    } else {
+                        solve(pair, h, piece_recs.as_deref_mut().map(|r| &mut r[k]))
+                    };
+                    if r.force2 != DVec3::ZERO {
+                        let (i, j) = (pair.0 as usize, pair.1 as usize);
+                        loads[i - g0].add(-r.force2, r.point, shapes[i].center());
+                        if !crosses {
+                            loads[j - g0].add(r.force2, r.point, shapes[j].center());
+                        }
+                    }
                     if starts_chunk {
                         sum.add(&r, p);
                     } else {
@@ -1338,24 +1328,22 @@ impl Simulation {
             }
             pieces
         };
-        let mut tasks = Vec::with_capacity(ranges.len());
-        let mut loads_rest = &mut scratch.loads[..];
-        let mut hist_rest = &mut self.pair_hist[..];
-        let mut recs_rest = &mut scratch.pair_records[..];
-        for r in &ranges {
-            let (loads, rest) = std::mem::take(&mut loads_rest).split_at_mut(r.grains.len());
-            loads_rest = rest;
-            let (hist, rest) = std::mem::take(&mut hist_rest).split_at_mut(r.pairs.len());
-            hist_rest = rest;
-            let recs = if record {
-                let (recs, rest) = std::mem::take(&mut recs_rest).split_at_mut(r.pairs.len());
-                recs_rest = rest;
-                Some(recs)
-            } else {
-                None
-            };
-            tasks.push((r, loads, hist, recs));
-        }
+        let loads =
+            pair_ranges::split_spans(&mut scratch.loads, ranges.iter().map(|r| r.grains.clone()));
+        let hist =
+            pair_ranges::split_spans(&mut self.pair_hist, ranges.iter().map(|r| r.pairs.clone()));
+        let recs = pair_ranges::split_spans_if(
+            record,
+            &mut scratch.pair_records,
+            ranges.iter().map(|r| r.pairs.clone()),
+        );
+        let tasks: Vec<_> = ranges
+            .iter()
+            .zip(loads)
+            .zip(hist)
+            .zip(recs)
+            .map(|(((r, l), h), rec)| (r, l, h, rec))
+            .collect();
         let pieces: Vec<Vec<SummaryPiece>> = tasks
             .into_par_iter()
             .with_max_len(1)
