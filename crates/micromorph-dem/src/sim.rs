@@ -1229,14 +1229,14 @@ impl Simulation {
         // the larger part of the per-pair output, and memory traffic is what the step costs at
         // large N.
         const PAIR_CHUNK: usize = 1024;
-        let ranges = pair_ranges::split(pairs, n, rayon::current_num_threads());
+        let threads = rayon::current_num_threads();
+        let ranges = pair_ranges::split(pairs, n, threads);
         if record {
             scratch.pair_records.clear();
             scratch.pair_records.resize(pairs.len(), None);
         }
         // First the crossing pairs, each solved in place (history, record, result at its pair
         // index), spread over the threads.
-        let threads = rayon::current_num_threads();
         let spans = pair_ranges::crossing_spans(&ranges, pairs, threads);
         if !spans.is_empty() {
             scratch.results.resize(pairs.len(), PairResult::default());
