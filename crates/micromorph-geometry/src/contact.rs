@@ -61,6 +61,7 @@
 use glam::{DMat3, DVec3};
 
 use crate::Ellipsoid;
+use crate::ellipsoid::near_unit_scale;
 
 /// Tuning of the common-normal iteration. The defaults are the engine's.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -240,16 +241,14 @@ impl TangentCurvatures {
     }
 }
 
-/// `w/|w|`, or `None` for a zero direction. A warm start is the last step's unit normal: within
-/// 1e-8 of unit length one Newton step of `1/√(w·w)` from 1 is exact to round-off and spares
-/// the root and the division at the head of every warm solve.
+/// `w/|w|`, or `None` for a zero direction. A warm start is the last step's unit normal, which
+/// [`near_unit_scale`] renormalises without the root and the division at the head of every warm
+/// solve.
 #[inline(always)]
 fn unit_direction(w: DVec3) -> Option<DVec3> {
-    let n2 = w.length_squared();
-    if (n2 - 1.0).abs() < 1e-8 {
-        Some(w * (1.5 - 0.5 * n2))
-    } else {
-        w.try_normalize()
+    match near_unit_scale(w.length_squared()) {
+        Some(scale) => Some(w * scale),
+        None => w.try_normalize(),
     }
 }
 

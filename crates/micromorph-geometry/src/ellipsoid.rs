@@ -49,6 +49,14 @@ pub enum ShapeError {
     ZeroQuaternion([f64; 4]),
 }
 
+/// `1/√n2`, the factor that scales a vector or quaternion of squared length `n2` to unit length,
+/// when `n2` is within 1e-8 of one: one Newton step from 1, exact to round-off there, with no
+/// root or division. `None` further away (the caller normalises, checking for zero).
+#[inline(always)]
+pub(crate) fn near_unit_scale(n2: f64) -> Option<f64> {
+    ((n2 - 1.0).abs() < 1e-8).then_some(1.5 - 0.5 * n2)
+}
+
 /// A rigid ellipsoid.
 ///
 /// Semi-axes `(a1, a2, a3)` lie along the body x, y, z axes; the unit quaternion rotates body
@@ -96,11 +104,9 @@ impl Ellipsoid {
         }
         Self::check_center(center)?;
         let n2 = q.length_squared();
-        let unit = if (n2 - 1.0).abs() < 1e-8 {
-            // An integrator's unit quaternion (every step of a run comes here): one Newton step
-            // of 1/√(q·q) from 1, exact to round-off this close to unit length, and no root or
-            // division.
-            q * (1.5 - 0.5 * n2)
+        // An integrator's unit quaternion (every step of a run comes here) takes the cheap way.
+        let unit = if let Some(scale) = near_unit_scale(n2) {
+            q * scale
         } else {
             let norm = n2.sqrt();
             if norm <= 1e-150 {

@@ -11,21 +11,6 @@
 
 use glam::{DQuat, DVec3};
 
-/// `(sin x, cos x)`; DEM steps turn a grain by far less than 0.01 rad, where the Taylor series
-/// to x⁵ and x⁶ is exact to round-off (next terms below 3e-18 relative) and several times
-/// cheaper than the library call.
-#[inline(always)]
-fn half_angle_sin_cos(x: f64) -> (f64, f64) {
-    if x.abs() < 0.01 {
-        let x2 = x * x;
-        let s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0));
-        let c = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0));
-        (s, c)
-    } else {
-        x.sin_cos()
-    }
-}
-
 /// `(sin φ, cos φ, sin(φ/2), cos(φ/2))` for one sub-rotation. A DEM step turns a grain by
 /// far less than 0.02 rad, where Taylor series (sines to the 7th power, cosines to the 8th, both
 /// of φ and of φ/2; next terms below 1e-19 of the value) are exact to round-off. The full
@@ -142,7 +127,7 @@ pub fn free_rotor(q: &mut DQuat, l_body: &mut DVec3, inertia: DVec3, h: f64) -> 
         let w = *l_body * inv.x;
         let angle = w.length() * h;
         if angle > 0.0 {
-            let (s, c) = half_angle_sin_cos(0.5 * angle);
+            let (_, _, s, c) = rotation_factors(angle);
             let axis = w * (s / w.length());
             *q = (*q * DQuat::from_xyzw(axis.x, axis.y, axis.z, c)).normalize();
         }
@@ -213,15 +198,6 @@ mod tests {
             assert!((cf - phi.cos()).abs() <= 2.0 * eps, "cos {phi}");
             assert!((s - hs).abs() <= 2.0 * eps * hs.abs(), "half sin {phi}");
             assert!((c - hc).abs() <= 2.0 * eps, "half cos {phi}");
-        }
-    }
-
-    #[test]
-    fn series_matches_the_library_below_the_switch() {
-        for x in [0.0, 1e-8, -3e-5, 2e-3, -0.0099, 0.009_999] {
-            let (s, c) = half_angle_sin_cos(x);
-            assert!((s - x.sin()).abs() <= 2.0 * f64::EPSILON * x.abs(), "{x}");
-            assert!((c - x.cos()).abs() <= 2.0 * f64::EPSILON, "{x}");
         }
     }
 }
