@@ -65,7 +65,9 @@ pub(crate) fn crossing_spans(
     parts: usize,
 ) -> Vec<(usize, Range<usize>)> {
     let mut spans = Vec::new();
-    for (t, r) in ranges.iter().enumerate() {
+    // The last block has no later block to cross into (on one thread it is the only one).
+    let with_later = ranges.len().saturating_sub(1);
+    for (t, r) in ranges.iter().enumerate().take(with_later) {
         let Some(first) = r.pairs.clone().find(|&p| r.crosses(pairs[p])) else {
             continue;
         };
