@@ -329,8 +329,8 @@ pub fn ellipsoid_ellipsoid(
 }
 
 /// [`ellipsoid_ellipsoid`] without the curvature tensors of a Newton solve: `curvature1` and
-/// `curvature2` are left zero, and only the entries of the tensors that the effective radius
-/// needs are built. Every other field is the same to the bit. What a DEM step calls: its
+/// `curvature2` are left zero and never built (the effective radius comes from the Newton
+/// step's tangent-plane curvatures either way). Every other field is the same to the bit. What a DEM step calls: its
 /// contact laws read the effective radius, never the tensors (3 % faster on a settled
 /// ellipsoid bed, docs/performance.md).
 #[inline(always)]
@@ -366,8 +366,8 @@ fn contact<const TENSORS: bool>(
 }
 
 /// The Newton solve of [`ellipsoid_ellipsoid`] for a pair that is not two spheres; the
-/// curvature tensors are returned when `TENSORS` (two instances, so that without them their
-/// unused entries are never built).
+/// 3 × 3 curvature tensors are returned when `TENSORS` (two instances, so that without them
+/// they are never built).
 #[inline]
 fn solve<const TENSORS: bool>(
     e1: &Ellipsoid,
