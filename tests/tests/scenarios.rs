@@ -240,5 +240,20 @@ fn cavity_expansion_reproduces_the_papers_trends_and_resumes_exactly() {
     .unwrap();
     assert_eq!(resumed.status, Status::Finished);
     let second = std::fs::read_to_string(&csv).unwrap();
-    assert!(first == second, "stress.csv differs after resuming");
+    if let Some((row, (a, b))) = first
+        .lines()
+        .zip(second.lines())
+        .enumerate()
+        .find(|(_, (a, b))| a != b)
+    {
+        panic!(
+            "stress.csv differs after resuming, first at line {}:\n{a}\n{b}",
+            row + 1
+        );
+    }
+    assert_eq!(
+        first.lines().count(),
+        second.lines().count(),
+        "stress.csv has a different number of rows after resuming"
+    );
 }

@@ -66,3 +66,64 @@ pub(super) fn sampler_state_from_json(v: &Value) -> anyhow::Result<SamplerState>
         count: v["count"].as_u64().context("count")? as usize,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A resumed run must see the sampler state bit for bit: the domain box comes from the
+    /// pads and σ's central difference from ξ, so a float that reads back one ulp off changes
+    /// stress rows at round-off (serde_json's default float parser is not correctly rounded).
+    #[test]
+    fn sampler_state_survives_the_json_text_bit_for_bit() {
+        // Values of the kind a run stores (ξ and pads of a few mm, times), drawn so that
+        // their last digits are arbitrary.
+        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 * 0.02 - 0.01
+        };
+        let xi: Vec<Vec<DVec3>> = (0..4)
+            .map(|_| {
+                (0..500)
+                    .map(|_| DVec3::new(next(), next(), next()))
+                    .collect()
+            })
+            .collect();
+        let state = SamplerState {
+            tracks: vec![
+                Some((
+                    vec![3, 7, 11],
+                    DVec3::new(next(), next(), next()),
+                    DVec3::new(next(), next(), next()),
+                )),
+                None,
+            ],
+            previous: Some((0.04 + 1e-3 * next(), xi)),
+            count: 81,
+        };
+        let text = serde_json::to_string_pretty(&sampler_state_json(&state)).unwrap();
+        let back = sampler_state_from_json(&serde_json::from_str(&text).unwrap()).unwrap();
+        let bits = |s: &SamplerState| -> Vec<u64> {
+            let (t, xi) = s.previous.as_ref().unwrap();
+            let (_, lo, hi) = s.tracks[0].as_ref().unwrap();
+            std::iter::once(*t)
+                .chain(xi.iter().flatten().flat_map(|v| v.to_array()))
+                .chain(lo.to_array())
+                .chain(hi.to_array())
+                .map(f64::to_bits)
+                .collect()
+        };
+        let (a, b) = (bits(&state), bits(&back));
+        let off = a.iter().zip(&b).filter(|(p, q)| p != q).count();
+        assert_eq!(
+            off,
+            0,
+            "{off} of {} floats changed through the JSON text",
+            a.len()
+        );
+        assert_eq!(back, state);
+    }
+}
