@@ -11,7 +11,7 @@
 //!   ratios of the medians. A complete set (no selection; or `--settled [--n N]`) runs 3 rounds
 //!   unless told otherwise and writes its table into docs/performance.md; with liggghts
 //!   installed, a complete lattice run ends with the peer comparison below.
-//! * `cargo xtask bench --peer [--n 5000|20000] [--steps S] [--repeats R]` — micromorph and
+//! * `cargo xtask bench --peer [--n 5000|20000|50000] [--steps S] [--repeats R]` — micromorph and
 //!   LIGGGHTS on the same settled sphere bed, one core each, interleaved (`peer.rs`); the result
 //!   goes into docs/performance.md.
 //! * `cargo xtask accuracy [--dt]` — the contact kernel's tolerance and iteration-cap sweep

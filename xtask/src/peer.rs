@@ -4,7 +4,8 @@
 //! The LIGGGHTS scripts are `benches/peer/liggghts/` (copied from the project's shared bench
 //! folder). They run from a copy under `target/peer/`, where they write their beds, logs and
 //! results; the first run installs the Debian package `liggghts` if it is missing (root and the
-//! Debian registry needed) and prepares the bed (about 7 minutes at 20 000 grains). micromorph
+//! Debian registry needed) and prepares the bed (about 7 minutes at 20 000 grains on two
+//! cores, about 30 at 50 000). micromorph
 //! reads the bed that LIGGGHTS exports as text and starts from it at rest.
 
 use std::path::Path;
@@ -14,7 +15,7 @@ use anyhow::{Context, bail};
 
 /// Options of the side-by-side run.
 pub struct PeerOptions {
-    /// Grain count of the bed: 5000 or 20000 (the peer's two beds).
+    /// Grain count of the bed: 5000, 20000 (the peer's two beds) or 50000.
     pub n: usize,
     /// Timed steps per run.
     pub steps: usize,
@@ -46,8 +47,11 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// `peer scene=spheres n=<N> threads=1 micromorph=<x> liggghts=<y> ratio=<x/y> paired_ratio=<r>`
 /// (the ratio of the medians, and the median of the back-to-back pairs' ratios).
 pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
-    if ![5000, 20000].contains(&opts.n) {
-        bail!("--n {}: the peer beds are 5000 and 20000 grains", opts.n);
+    if ![5000, 20000, 50000].contains(&opts.n) {
+        bail!(
+            "--n {}: the peer beds are 5000, 20000 and 50000 grains",
+            opts.n
+        );
     }
     let scripts = root.join("benches/peer/liggghts");
     let work = root.join("target/peer/liggghts");

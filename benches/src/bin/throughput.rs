@@ -87,7 +87,7 @@ fn scene(ellipsoids: bool, n: usize) -> Simulation {
 /// Δt = 1e-5 s; the cost per step does not depend on the modulus, only the step does), and
 /// timed at those settings. Cached as a checkpoint under `target/beds/` for reuse.
 fn settled(ellipsoids: bool, n: usize) -> Simulation {
-    use micromorph_dem::{BedSpec, Gradation, lattice_bed, rng::Rng, settle};
+    use micromorph_dem::{BedSpec, Gradation, lattice_bed, rng::Rng, settle_observed};
     let gradation = if ellipsoids {
         Gradation {
             semi_axis: vec![2.5e-3, 2.3e-3, 2.0e-3, 1.5e-3, 1.0e-3],
@@ -146,7 +146,20 @@ fn settled(ellipsoids: bool, n: usize) -> Simulation {
     let grains = lattice_bed(&spec, &mut Rng::new(7)).unwrap();
     let walls = open_box(DVec3::ZERO, top, 0).unwrap();
     let mut sim = Simulation::new(config, grains, walls, vec![], 7).unwrap();
-    let report = settle(&mut sim, 80_000, 1e-9, 0.05).unwrap_or_else(|e| {
+    // Minutes to an hour: a line every 5000 steps says how far it is.
+    let (max_steps, start) = (80_000, Instant::now());
+    let progress = |s: &mut Simulation| {
+        if s.step.is_multiple_of(5000) {
+            eprintln!(
+                "  depositing {n} {kind}: step {}/{max_steps} (t = {:.3} s), {:.0} s so far",
+                s.step,
+                s.time,
+                start.elapsed().as_secs_f64()
+            );
+        }
+        true
+    };
+    let report = settle_observed(&mut sim, max_steps, 1e-9, 0.05, progress).unwrap_or_else(|e| {
         eprintln!("throughput: depositing the {n}-grain {kind} bed failed: {e}");
         std::process::exit(1);
     });
