@@ -78,13 +78,8 @@ mod tests {
     fn sampler_state_survives_the_json_text_bit_for_bit() {
         // Values of the kind a run stores (ξ and pads of a few mm, times), drawn so that
         // their last digits are arbitrary.
-        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
-        let mut next = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 11) as f64 / (1u64 << 53) as f64 * 0.02 - 0.01
-        };
+        let mut rng = micromorph_dem::rng::Rng::new(5);
+        let mut next = || rng.range(-0.01, 0.01);
         let xi: Vec<Vec<DVec3>> = (0..4)
             .map(|_| {
                 (0..500)
