@@ -71,6 +71,13 @@ pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
             .env("REPEATS", "1")
             .env("NSTEPS", opts.steps.to_string())
             .env("PREP_ONLY", if prep_only { "1" } else { "0" })
+            // One LIGGGHTS run may take this long (s): a settling run of the 50k bed exceeds
+            // the scripts' default of 480 s. A TMO set by the caller wins.
+            .env(
+                "TMO",
+                std::env::var("TMO")
+                    .unwrap_or_else(|_| if prep_only { "3600" } else { "480" }.into()),
+            )
             .output()
             .context("cannot start bash")?;
         if !out.status.success() {
