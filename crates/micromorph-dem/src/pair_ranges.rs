@@ -193,11 +193,6 @@ mod tests {
             }]
         );
     }
-}
-
-#[cfg(test)]
-mod split_spans_tests {
-    use super::split_spans;
 
     #[test]
     fn sub_slices_are_the_spans() {

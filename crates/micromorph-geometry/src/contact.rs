@@ -330,9 +330,9 @@ pub fn ellipsoid_ellipsoid(
 
 /// [`ellipsoid_ellipsoid`] without the curvature tensors of a Newton solve: `curvature1` and
 /// `curvature2` are left zero and never built (the effective radius comes from the Newton
-/// step's tangent-plane curvatures either way). Every other field is the same to the bit. What a DEM step calls: its
-/// contact laws read the effective radius, never the tensors (3 % faster on a settled
-/// ellipsoid bed, docs/performance.md).
+/// step's tangent-plane curvatures either way). Every other field is the same to the bit.
+/// What a DEM step calls: its contact laws read the effective radius, never the tensors (3 %
+/// faster on a settled ellipsoid bed, docs/performance.md).
 #[inline(always)]
 pub fn ellipsoid_ellipsoid_without_tensors(
     e1: &Ellipsoid,
