@@ -14,6 +14,9 @@
 //! * `cargo xtask bench --peer [--n 5000|20000|50000] [--steps S] [--repeats R]` — micromorph and
 //!   LIGGGHTS on the same settled sphere bed, one core each, interleaved (`peer.rs`); the result
 //!   goes into docs/performance.md.
+//! * `cargo xtask ab BIN BIN… [--rounds R] -- ARGS…` — A/B timing of builds of the throughput
+//!   binary on one scene, the order rotating from round to round (`ab.rs`): median rates, the
+//!   median per-round ratio to the first binary, phases in ns per grain.
 //! * `cargo xtask accuracy [--dt]` — the contact kernel's tolerance and iteration-cap sweep
 //!   against the double-double reference (`benches/src/bin/accuracy.rs`), or the time-step sweep
 //!   on the cavity quick preset (`benches/src/bin/dt_sweep.rs`); the tables go into
@@ -27,6 +30,7 @@ use std::process::Command;
 use anyhow::{Context, bail};
 use clap::{Parser, Subcommand};
 
+mod ab;
 mod docs;
 mod fuzz_geometry;
 mod peer;
@@ -48,6 +52,20 @@ enum Task {
         /// --repeats R, --tolerance RAD, --settled, --records, --no-peer; or --peer [--n N]
         /// [--steps S] [--repeats R] for the side-by-side run against LIGGGHTS.
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
+    /// A/B timing of builds of the throughput binary, in rotating order (`ab.rs`).
+    Ab {
+        /// Two or more throughput binaries (copies of target/release/throughput); the first is
+        /// the base of the ratios.
+        #[arg(required = true, num_args = 2..)]
+        binaries: Vec<String>,
+        /// Rounds; each runs every binary once.
+        #[arg(long, default_value_t = 10)]
+        rounds: usize,
+        /// Arguments for every run, after `--`, e.g. `--settled --scene ellipsoids --n 10000
+        /// --threads 1 --steps 300`.
+        #[arg(last = true)]
         args: Vec<String>,
     },
     /// Speed against error: the contact kernel's tolerance and iteration-cap sweep, or with
@@ -85,6 +103,11 @@ enum Task {
 fn main() -> anyhow::Result<()> {
     match Cli::parse().task {
         Task::Ci => ci(),
+        Task::Ab {
+            binaries,
+            rounds,
+            args,
+        } => ab::run(&workspace_root()?, &binaries, rounds, &args),
         Task::Accuracy { dt } => {
             let (bin, section) = if dt {
                 ("dt_sweep", "accuracy-dt")

@@ -13,6 +13,8 @@ use std::process::Command;
 
 use anyhow::{Context, bail};
 
+use crate::ab::median;
+
 /// Options of the side-by-side run.
 pub struct PeerOptions {
     /// Grain count of the bed: 5000, 20000 (the peer's two beds) or 50000.
@@ -36,11 +38,6 @@ fn rate(stdout: &str, prefix: &str) -> anyhow::Result<f64> {
     value
         .parse()
         .with_context(|| format!("particle_steps_per_s={value}"))
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }
 
 /// Runs both codes and prints one line per run and the summary
@@ -112,18 +109,37 @@ pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
     };
     let (mut mine, mut theirs) = (vec![], vec![]);
     for rep in 1..=opts.repeats {
-        mine.push(ours()?);
-        let t = rate(&liggghts(false)?, "liggghts N=")?;
-        println!(
-            "liggghts n={} ranks=1 rep={rep} particle_steps_per_s={t:.4e}",
-            opts.n
-        );
+        // The order alternates (ABBA): on a shared machine the second of two back-to-back runs
+        // is not always timed under the same conditions as the first, and a drift over the
+        // repeats cancels in pairs of rounds.
+        let theirs_first = rep % 2 == 0;
+        let theirs_now = || -> anyhow::Result<f64> {
+            let t = rate(&liggghts(false)?, "liggghts N=")?;
+            println!(
+                "liggghts n={} ranks=1 rep={rep} particle_steps_per_s={t:.4e}",
+                opts.n
+            );
+            Ok(t)
+        };
+        let (m, t) = if theirs_first {
+            let t = theirs_now()?;
+            (ours()?, t)
+        } else {
+            (ours()?, theirs_now()?)
+        };
+        mine.push(m);
         theirs.push(t);
     }
-    let (m, t) = (median(mine.clone()), median(theirs.clone()));
+    let (m, t) = (median(&mine), median(&theirs));
     // Each repeat's pair of runs is back to back: the median of their ratios is immune to a
     // machine whose speed drifts between repeats, which the ratio of the medians is not.
-    let paired = median(mine.iter().zip(&theirs).map(|(a, b)| a / b).collect());
+    let paired = median(
+        &mine
+            .iter()
+            .zip(&theirs)
+            .map(|(a, b)| a / b)
+            .collect::<Vec<_>>(),
+    );
     let runs = |v: &[f64]| {
         v.iter()
             .map(|x| format!("{x:.3e}"))
@@ -135,7 +151,8 @@ pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
          | code | runs (particle-steps/s) | median |\n|---|---|---|\n\
          | micromorph | {} | {:.3e} |\n| LIGGGHTS | {} | {:.3e} |\n\n\
          - micromorph / LIGGGHTS, ratio of the medians: **{:.3}×**\n\
-         - median of the paired ratios (each repeat's two runs back to back): **{:.3}×**\n",
+         - median of the paired ratios (each repeat's two runs back to back, the order \
+         alternating from repeat to repeat): **{:.3}×**\n",
         crate::docs::stamp(),
         opts.n,
         opts.steps,

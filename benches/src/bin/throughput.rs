@@ -3,8 +3,8 @@
 //! `cargo run --release -p benches --bin throughput -- [--scene spheres|ellipsoids] [--n N]
 //! [--threads T] [--steps S] [--repeats R] [--settled] [--records]` (or `cargo xtask bench`).
 //! `--repeats R` times every scene R times, in R rounds over all scenes (so that a burst of
-//! outside load on a shared machine hits one round, not one scene), and reports the median
-//! round with the spread of all of them. `--tolerance RAD` sets the contact solver's angle
+//! outside load on a shared machine hits one round, not one scene; every second round in
+//! reverse order), and reports the median round with the spread of all of them. `--tolerance RAD` sets the contact solver's angle
 //! tolerance of the timed steps (default: the engine's 1e-6 rad, `SolverOptions::dem`; the beds are built and cached
 //! at the default either way; docs/accuracy.md). `--settled` times
 //! a deposited bed instead of the lattice (built once, cached under `target/beds/`). Contact
@@ -392,10 +392,17 @@ fn main() {
             }
         }
     }
-    // Rounds over all scenes; every round starts each scene afresh from the same bed.
+    // Rounds over all scenes; every round starts each scene afresh from the same bed. Every
+    // second round runs them in reverse order (ABBA), so that neither a drift of the shared
+    // machine over a round nor the position in it favours one scene, e.g. 2 threads over 1.
     let mut runs: Vec<Vec<(Timed, f64)>> = cases.iter().map(|_| vec![]).collect();
     for round in 1..=repeats {
-        for (case, &(name, n, t)) in cases.iter().enumerate() {
+        let mut order: Vec<usize> = (0..cases.len()).collect();
+        if round % 2 == 0 {
+            order.reverse();
+        }
+        for case in order {
+            let (name, n, t) = cases[case];
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(t)
                 .build()

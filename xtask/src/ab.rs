@@ -1,0 +1,197 @@
+//! `cargo xtask ab BIN… [--rounds R] [-- THROUGHPUT-ARGS…]`: A/B timing of two or more builds
+//! of the `throughput` binary on one scene, for changes whose effect is a few per cent on a
+//! shared, noisy machine.
+//!
+//! Each round runs every binary once, back to back, and the order rotates from round to round,
+//! so that each binary takes each place in the round equally often. On this project's shared
+//! machine, two variants that gained 6 % and 7 % with the variant always second lost 3 % and
+//! 2 % in shuffled order (docs/performance.md, 2026-12-19): the order is a variable to
+//! control, like the load. The report is the median rate of each binary, the median of
+//! its per-round ratios to the first binary (a drift of the machine between rounds cancels in
+//! a ratio of one round), how many rounds it was faster, and the narrow and integration phases
+//! in ns per grain and step.
+
+use std::path::Path;
+use std::process::Command;
+
+use anyhow::{Context, bail};
+
+/// The order of `k` binaries in round `round` (from 0): the identity rotated by `round`.
+pub fn rotation(k: usize, round: usize) -> Vec<usize> {
+    (0..k).map(|i| (i + round) % k).collect()
+}
+
+/// Median of `v` (the upper one for an even count); `NaN` for an empty `v`.
+pub fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// One run's figures, read from its `bench scene=…` line: rate (particle-steps/s) and the
+/// narrow and integration phases (ns per grain and step).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Figures {
+    pub rate: f64,
+    pub narrow_ns: f64,
+    pub integrate_ns: f64,
+}
+
+/// The figures of the first `bench scene=` line of `stdout`.
+pub fn figures(stdout: &str) -> anyhow::Result<Figures> {
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("bench scene="))
+        .context("no `bench scene=` line in the output")?;
+    let field = |key: &str| -> anyhow::Result<f64> {
+        line.split_whitespace()
+            .find_map(|w| w.strip_prefix(key))
+            .with_context(|| format!("no {key} in `{line}`"))?
+            .parse::<f64>()
+            .with_context(|| format!("{key} in `{line}`"))
+    };
+    let rate = field("particle_steps_per_s=")?;
+    // A phase share over the rate is that phase's time per particle-step.
+    let ns = |share: f64| share / rate * 1e9;
+    Ok(Figures {
+        rate,
+        narrow_ns: ns(field("phase_narrow=")?),
+        integrate_ns: ns(field("phase_integrate=")?),
+    })
+}
+
+/// Per binary: its median figures, and against the first binary the median per-round ratio of
+/// the rates and the number of rounds it was faster. `runs[b][r]` is binary `b`'s round `r`.
+pub fn summary(runs: &[Vec<Figures>]) -> Vec<(Figures, f64, usize)> {
+    let base = &runs[0];
+    runs.iter()
+        .map(|r| {
+            let med = |f: fn(&Figures) -> f64| median(&r.iter().map(f).collect::<Vec<_>>());
+            let ratios: Vec<f64> = r.iter().zip(base).map(|(a, b)| a.rate / b.rate).collect();
+            (
+                Figures {
+                    rate: med(|f| f.rate),
+                    narrow_ns: med(|f| f.narrow_ns),
+                    integrate_ns: med(|f| f.integrate_ns),
+                },
+                median(&ratios),
+                ratios.iter().filter(|&&x| x > 1.0).count(),
+            )
+        })
+        .collect()
+}
+
+/// Runs the A/B and prints one line per run and the summary table.
+pub fn run(root: &Path, binaries: &[String], rounds: usize, args: &[String]) -> anyhow::Result<()> {
+    if binaries.len() < 2 {
+        bail!(
+            "ab: give at least two throughput binaries (e.g. copies of target/release/throughput)"
+        );
+    }
+    if rounds == 0 {
+        bail!("--rounds 0: need at least one round");
+    }
+    for b in binaries {
+        if !Path::new(b).is_file() {
+            bail!("ab: {b} is not a file");
+        }
+    }
+    let mut runs: Vec<Vec<Figures>> = vec![vec![]; binaries.len()];
+    for round in 0..rounds {
+        for b in rotation(binaries.len(), round) {
+            // From the workspace root: the settled beds are cached under target/beds/.
+            let out = Command::new(&binaries[b])
+                .args(args)
+                .current_dir(root)
+                .output()
+                .with_context(|| format!("cannot start {}", binaries[b]))?;
+            if !out.status.success() {
+                bail!(
+                    "{} failed:\n{}",
+                    binaries[b],
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            }
+            let f = figures(&String::from_utf8_lossy(&out.stdout))?;
+            println!(
+                "ab round={} bin={} particle_steps_per_s={:.4e} narrow_ns={:.0} integrate_ns={:.0}",
+                round + 1,
+                binaries[b],
+                f.rate,
+                f.narrow_ns,
+                f.integrate_ns
+            );
+            runs[b].push(f);
+        }
+    }
+    println!(
+        "\n| binary | median rate | paired ratio to the first (median) | faster rounds | narrow ns/grain | integrate ns/grain |\n|---|---|---|---|---|---|"
+    );
+    for (b, (f, ratio, wins)) in binaries.iter().zip(summary(&runs)) {
+        println!(
+            "| {b} | {:.4e} | {ratio:.3} | {wins}/{rounds} | {:.0} | {:.0} |",
+            f.rate, f.narrow_ns, f.integrate_ns
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Over any `k` consecutive rounds every binary takes every place exactly once, and each
+    /// round runs every binary once.
+    #[test]
+    fn the_rotation_puts_every_binary_in_every_place() {
+        for k in 2..6 {
+            for start in 0..7 {
+                let mut seen = vec![vec![0; k]; k];
+                for round in start..start + k {
+                    let order = rotation(k, round);
+                    let mut sorted = order.clone();
+                    sorted.sort_unstable();
+                    assert_eq!(sorted, (0..k).collect::<Vec<_>>());
+                    for (place, &b) in order.iter().enumerate() {
+                        seen[b][place] += 1;
+                    }
+                }
+                assert!(seen.iter().flatten().all(|&c| c == 1), "k = {k}: {seen:?}");
+            }
+        }
+    }
+
+    /// The figures come from the named fields, and the phases are share / rate in ns.
+    #[test]
+    fn figures_are_read_from_the_bench_line() {
+        let out = "log line\nbench scene=ellipsoids n=10000 threads=1 particle_steps_per_s=1.0000e6 \
+                   per_core=1.0e6 phase_shapes=0.000 phase_narrow=0.700 phase_grains=0.1 \
+                   phase_integrate=0.190 narrow_ns_per_pair=12.0\n";
+        let f = figures(out).unwrap();
+        assert_eq!(f.rate, 1.0e6);
+        assert!((f.narrow_ns - 700.0).abs() < 1e-9);
+        assert!((f.integrate_ns - 190.0).abs() < 1e-9);
+        assert!(figures("no bench here").is_err());
+        assert!(figures("bench scene=x particle_steps_per_s=1e6").is_err());
+    }
+
+    /// The paired ratio is the median of the per-round ratios, not the ratio of the medians:
+    /// a binary that wins every round by 10 % while the machine halves its speed between
+    /// rounds shows 1.1, and its wins are counted.
+    #[test]
+    fn the_paired_ratio_follows_the_rounds() {
+        let f = |rate| Figures {
+            rate,
+            narrow_ns: 0.0,
+            integrate_ns: 0.0,
+        };
+        let a = vec![f(1.0), f(0.5), f(0.25)];
+        let b = vec![f(1.1), f(0.55), f(0.275)];
+        let s = summary(&[a, b]);
+        assert!((s[1].1 - 1.1).abs() < 1e-12);
+        assert_eq!(s[1].2, 3);
+        assert_eq!(s[0].1, 1.0);
+        assert_eq!(s[0].2, 0);
+        assert_eq!(s[1].0.rate, 0.55);
+    }
+}
