@@ -10,6 +10,13 @@
 //! its per-round ratios to the first binary (a drift of the machine between rounds cancels in
 //! a ratio of one round), how many rounds it was faster, and the narrow and integration phases
 //! in ns per grain and step.
+//!
+//! `--instructions` counts instead of timing: each binary runs once under valgrind's cachegrind
+//! at two step counts, and the difference of the instruction counts over the difference of the
+//! particle-steps is the instructions per particle-step of the step itself (setup and bed
+//! loading cancel). On one thread the count is the same in every run, so a change of 1 % is
+//! seen exactly where timing on a shared machine cannot see 5 %. It measures work, not
+//! latency: a cache miss costs no instruction.
 
 use std::path::Path;
 use std::process::Command;
@@ -81,20 +88,101 @@ pub fn summary(runs: &[Vec<Figures>]) -> Vec<(Figures, f64, usize)> {
         .collect()
 }
 
-/// Runs the A/B and prints one line per run and the summary table.
-pub fn run(root: &Path, binaries: &[String], rounds: usize, args: &[String]) -> anyhow::Result<()> {
+/// The timed steps of the two cachegrind runs of `--instructions`: the counts' difference is
+/// the instructions of 40 steps.
+const COUNTED_STEPS: [usize; 2] = [20, 60];
+
+/// The instruction count of a cachegrind output file (its `summary:` line).
+pub fn cachegrind_total(text: &str) -> anyhow::Result<u64> {
+    text.lines()
+        .find_map(|l| l.strip_prefix("summary:"))
+        .context("no `summary:` line in the cachegrind output")?
+        .trim()
+        .parse()
+        .context("the cachegrind summary is not a count")
+}
+
+/// Instructions per particle-step of one binary: two cachegrind runs, `COUNTED_STEPS` apart.
+fn instructions_per_particle_step(
+    root: &Path,
+    binary: &str,
+    args: &[String],
+) -> anyhow::Result<f64> {
+    let mut totals = vec![];
+    let mut grains = 0.0;
+    for steps in COUNTED_STEPS {
+        let file = std::env::temp_dir().join(format!("xtask-ab-{}.cg", std::process::id()));
+        let out = Command::new("valgrind")
+            .args(["--tool=cachegrind", "--cache-sim=no"])
+            .arg(format!("--cachegrind-out-file={}", file.display()))
+            .arg(binary)
+            .args(args)
+            .args(["--threads", "1", "--steps", &steps.to_string()])
+            .current_dir(root)
+            .output()
+            .context("cannot start valgrind (Debian: apt-get install valgrind)")?;
+        if !out.status.success() {
+            bail!(
+                "valgrind {binary} failed:\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        grains = stdout
+            .lines()
+            .find(|l| l.starts_with("bench scene="))
+            .and_then(|l| l.split_whitespace().find_map(|w| w.strip_prefix("n=")))
+            .and_then(|n| n.parse::<f64>().ok())
+            .context("no grain count (`n=`) in the bench line")?;
+        let text =
+            std::fs::read_to_string(&file).with_context(|| format!("read {}", file.display()))?;
+        std::fs::remove_file(&file).ok();
+        totals.push(cachegrind_total(&text)? as f64);
+    }
+    let steps = (COUNTED_STEPS[1] - COUNTED_STEPS[0]) as f64;
+    Ok((totals[1] - totals[0]) / (grains * steps))
+}
+
+/// Checks the binaries both modes are given.
+fn check(binaries: &[String]) -> anyhow::Result<()> {
     if binaries.len() < 2 {
         bail!(
             "ab: give at least two throughput binaries (e.g. copies of target/release/throughput)"
         );
     }
-    if rounds == 0 {
-        bail!("--rounds 0: need at least one round");
-    }
     for b in binaries {
         if !Path::new(b).is_file() {
             bail!("ab: {b} is not a file");
         }
+    }
+    Ok(())
+}
+
+/// Counts every binary's instructions per particle-step (`--instructions`) and prints them with
+/// their ratios to the first binary's.
+pub fn count(root: &Path, binaries: &[String], args: &[String]) -> anyhow::Result<()> {
+    check(binaries)?;
+    if let Some(a) = args.iter().find(|a| *a == "--threads" || *a == "--steps") {
+        bail!(
+            "ab --instructions: {a} is set by the count itself (one thread, {COUNTED_STEPS:?} steps)"
+        );
+    }
+    let counts = binaries
+        .iter()
+        .map(|b| instructions_per_particle_step(root, b, args))
+        .collect::<anyhow::Result<Vec<f64>>>()?;
+    println!("\n| binary | instructions per particle-step | ratio to the first |\n|---|---|---|");
+    for (b, c) in binaries.iter().zip(&counts) {
+        println!("| {b} | {c:.0} | {:.4} |", c / counts[0]);
+    }
+    Ok(())
+}
+
+/// Runs the A/B and prints one line per run and the summary table.
+pub fn run(root: &Path, binaries: &[String], rounds: usize, args: &[String]) -> anyhow::Result<()> {
+    check(binaries)?;
+    if rounds == 0 {
+        bail!("--rounds 0: need at least one round");
     }
     let mut runs: Vec<Vec<Figures>> = vec![vec![]; binaries.len()];
     for round in 0..rounds {
@@ -173,6 +261,15 @@ mod tests {
         assert!((f.integrate_ns - 190.0).abs() < 1e-9);
         assert!(figures("no bench here").is_err());
         assert!(figures("bench scene=x particle_steps_per_s=1e6").is_err());
+    }
+
+    /// The count is read from the `summary:` line, not from any other number in the file.
+    #[test]
+    fn the_cachegrind_total_is_the_summary_line() {
+        let text = "desc: I1 cache: 32768 B\ncmd: ./throughput --steps 20\nevents: Ir\n\
+                    fl=a.rs\nfn=f\n12 7\nsummary: 123456789\n";
+        assert_eq!(cachegrind_total(text).unwrap(), 123_456_789);
+        assert!(cachegrind_total("events: Ir\n12 7\n").is_err());
     }
 
     /// The paired ratio is the median of the per-round ratios, not the ratio of the medians:

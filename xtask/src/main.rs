@@ -14,9 +14,10 @@
 //! * `cargo xtask bench --peer [--n 5000|20000|50000] [--steps S] [--repeats R]` — micromorph and
 //!   LIGGGHTS on the same settled sphere bed, one core each, interleaved (`peer.rs`); the result
 //!   goes into docs/performance.md.
-//! * `cargo xtask ab BIN BIN… [--rounds R] -- ARGS…` — A/B timing of builds of the throughput
-//!   binary on one scene, the order rotating from round to round (`ab.rs`): median rates, the
-//!   median per-round ratio to the first binary, phases in ns per grain.
+//! * `cargo xtask ab BIN BIN… [--rounds R] [--instructions] -- ARGS…` — A/B timing of builds of
+//!   the throughput binary on one scene, the order rotating from round to round (`ab.rs`):
+//!   median rates, the median per-round ratio to the first binary, phases in ns per grain; or
+//!   with `--instructions` their instructions per particle-step under cachegrind (exact).
 //! * `cargo xtask accuracy [--dt]` — the contact kernel's tolerance and iteration-cap sweep
 //!   against the double-double reference (`benches/src/bin/accuracy.rs`), or the time-step sweep
 //!   on the cavity quick preset (`benches/src/bin/dt_sweep.rs`); the tables go into
@@ -63,6 +64,10 @@ enum Task {
         /// Rounds; each runs every binary once.
         #[arg(long, default_value_t = 10)]
         rounds: usize,
+        /// Count instructions per particle-step under cachegrind instead of timing (one
+        /// thread; needs valgrind).
+        #[arg(long)]
+        instructions: bool,
         /// Arguments for every run, after `--`, e.g. `--settled --scene ellipsoids --n 10000
         /// --threads 1 --steps 300`.
         #[arg(last = true)]
@@ -105,8 +110,15 @@ fn main() -> anyhow::Result<()> {
         Task::Ci => ci(),
         Task::Ab {
             binaries,
+            instructions: true,
+            args,
+            ..
+        } => ab::count(&workspace_root()?, &binaries, &args),
+        Task::Ab {
+            binaries,
             rounds,
             args,
+            ..
         } => ab::run(&workspace_root()?, &binaries, rounds, &args),
         Task::Accuracy { dt } => {
             let (bin, section) = if dt {
