@@ -1,4 +1,4 @@
-//! `cargo xtask ab BIN… [--rounds R] [-- THROUGHPUT-ARGS…]`: A/B timing of two or more builds
+//! `cargo xtask ab BIN… [--rounds R] [--instructions] [-- THROUGHPUT-ARGS…]`: A/B of two or more builds
 //! of the `throughput` binary on one scene, for changes whose effect is a few per cent on a
 //! shared, noisy machine.
 //!

@@ -4,9 +4,10 @@
 //! [--threads T] [--steps S] [--repeats R] [--settled] [--records]` (or `cargo xtask bench`).
 //! `--repeats R` times every scene R times, in R rounds over all scenes (so that a burst of
 //! outside load on a shared machine hits one round, not one scene; every second round in
-//! reverse order), and reports the median round with the spread of all of them. `--tolerance RAD` sets the contact solver's angle
-//! tolerance of the timed steps (default: the engine's 1e-6 rad, `SolverOptions::dem`; the beds are built and cached
-//! at the default either way; docs/accuracy.md). `--settled` times
+//! reverse order), and reports the median round with the spread of all of them.
+//! `--tolerance RAD` sets the contact solver's angle tolerance of the timed steps (default: the
+//! engine's 1e-6 rad, `SolverOptions::dem`; the beds are built and cached at the default either
+//! way; docs/accuracy.md). `--settled` times
 //! a deposited bed instead of the lattice (built once, cached under `target/beds/`). Contact
 //! records are written on one step in 100, as by a run that samples every 100 steps;
 //! `--records` writes them on every step. Each scene is a dense, axis-aligned
