@@ -1,6 +1,6 @@
-//! `cargo xtask ab BIN… [--rounds R] [--instructions] [-- THROUGHPUT-ARGS…]`: A/B of two or more builds
-//! of the `throughput` binary on one scene, for changes whose effect is a few per cent on a
-//! shared, noisy machine.
+//! `cargo xtask ab BIN… [--rounds R] [--instructions] [-- THROUGHPUT-ARGS…]`: A/B of two or
+//! more builds of the `throughput` binary on one scene, for changes whose effect is a few per
+//! cent on a shared, noisy machine.
 //!
 //! Each round runs every binary once, back to back, and the order rotates from round to round,
 //! so that each binary takes each place in the round equally often. On this project's shared
