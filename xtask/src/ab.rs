@@ -23,6 +23,8 @@ use std::process::Command;
 
 use anyhow::{Context, bail};
 
+use crate::peer::line_field;
+
 /// The order of `k` binaries in round `round` (from 0): the identity rotated by `round`.
 pub fn rotation(k: usize, round: usize) -> Vec<usize> {
     (0..k).map(|i| (i + round) % k).collect()
@@ -44,19 +46,9 @@ pub struct Figures {
     pub integrate_ns: f64,
 }
 
-/// The figures of the first `bench scene=` line of `stdout`.
+/// The figures of the `bench scene=` line of `stdout`.
 pub fn figures(stdout: &str) -> anyhow::Result<Figures> {
-    let line = stdout
-        .lines()
-        .find(|l| l.starts_with("bench scene="))
-        .context("no `bench scene=` line in the output")?;
-    let field = |key: &str| -> anyhow::Result<f64> {
-        line.split_whitespace()
-            .find_map(|w| w.strip_prefix(key))
-            .with_context(|| format!("no {key} in `{line}`"))?
-            .parse::<f64>()
-            .with_context(|| format!("{key} in `{line}`"))
-    };
+    let field = |key: &str| line_field(stdout, "bench scene=", key);
     let rate = field("particle_steps_per_s=")?;
     // A phase share over the rate is that phase's time per particle-step.
     let ns = |share: f64| share / rate * 1e9;
@@ -127,13 +119,7 @@ fn instructions_per_particle_step(
                 String::from_utf8_lossy(&out.stderr)
             );
         }
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        grains = stdout
-            .lines()
-            .find(|l| l.starts_with("bench scene="))
-            .and_then(|l| l.split_whitespace().find_map(|w| w.strip_prefix("n=")))
-            .and_then(|n| n.parse::<f64>().ok())
-            .context("no grain count (`n=`) in the bench line")?;
+        grains = line_field(&String::from_utf8_lossy(&out.stdout), "bench scene=", "n=")?;
         let text =
             std::fs::read_to_string(&file).with_context(|| format!("read {}", file.display()))?;
         std::fs::remove_file(&file).ok();

@@ -26,6 +26,11 @@ pub struct PeerOptions {
 }
 
 fn rate(stdout: &str, prefix: &str) -> anyhow::Result<f64> {
+    line_field(stdout, prefix, "particle_steps_per_s=")
+}
+
+/// The number after `key` (e.g. `n=`) on the last line of `stdout` that starts with `prefix`.
+pub fn line_field(stdout: &str, prefix: &str, key: &str) -> anyhow::Result<f64> {
     let line = stdout
         .lines()
         .rev()
@@ -33,11 +38,9 @@ fn rate(stdout: &str, prefix: &str) -> anyhow::Result<f64> {
         .with_context(|| format!("no line starting with `{prefix}` in:\n{stdout}"))?;
     let value = line
         .split_whitespace()
-        .find_map(|w| w.strip_prefix("particle_steps_per_s="))
-        .with_context(|| format!("no particle_steps_per_s= in `{line}`"))?;
-    value
-        .parse()
-        .with_context(|| format!("particle_steps_per_s={value}"))
+        .find_map(|w| w.strip_prefix(key))
+        .with_context(|| format!("no {key} in `{line}`"))?;
+    value.parse().with_context(|| format!("{key}{value}"))
 }
 
 /// Runs both codes and prints one line per run and the summary
