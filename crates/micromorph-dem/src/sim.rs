@@ -9,6 +9,7 @@ use micromorph_contact::{
 use micromorph_geometry::{
     ContactStatus, Ellipsoid, bounding_spheres_apart, ellipsoid_ellipsoid,
     ellipsoid_ellipsoid_without_tensors, ellipsoid_plane, separated_along,
+    sphere_pair_without_tensors,
 };
 use micromorph_integrator::{InverseInertia, RigidBody};
 use rayon::prelude::*;
@@ -231,6 +232,11 @@ struct Prepared {
     invalid: bool,
     /// The pair list must be rebuilt: it is stale, or some grain moved more than skin/2.
     rebuild: bool,
+    /// Every grain is an exact sphere: the pair loop can take the closed form without asking
+    /// each pair (the same bits as the general path, which would take it too). Only semi-axes
+    /// decide it, and they change only between steps, so [`prepare`] finds it and the
+    /// integration passes it on.
+    spheres: bool,
 }
 
 /// One parallel pass over the bodies that writes everything the pair and grain loops read of
@@ -243,6 +249,7 @@ fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64)
     let invalid = AtomicBool::new(false);
     let stale = verlet.stale(n);
     let moved = AtomicBool::new(false);
+    let not_sphere = AtomicBool::new(false);
     let reference = verlet.reference_positions();
     scratch.resize_prepared(n);
     grains
@@ -262,7 +269,7 @@ fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64)
                 (!stale).then(|| reference[k]),
                 verlet,
                 dt,
-                (shape, motion, mass, gravity),
+                (&mut *shape, motion, mass, gravity),
             );
             if bad {
                 invalid.store(true, Ordering::Relaxed);
@@ -270,10 +277,14 @@ fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64)
             if far {
                 moved.store(true, Ordering::Relaxed);
             }
+            if !shape.is_sphere() {
+                not_sphere.store(true, Ordering::Relaxed);
+            }
         });
     Prepared {
         invalid: invalid.load(Ordering::Relaxed),
         rebuild: stale || moved.load(Ordering::Relaxed),
+        spheres: !not_sphere.load(Ordering::Relaxed),
     }
 }
 
@@ -846,12 +857,23 @@ impl Simulation {
     /// is then the last finite one, ready to be checkpointed.
     pub fn step(&mut self) -> Result<(), DemError> {
         let mut scratch = std::mem::take(&mut self.scratch);
-        let result = self.step_with(&mut scratch);
+        // A bed of exact spheres (known from the last step's integration) takes the instance
+        // whose pair loop skips the per-pair shape tests; any other step takes the general one,
+        // which gives the same bits for spheres, only slower.
+        let n = self.grains.len();
+        let spheres = matches!(scratch.next, Some((at, p))
+            if p.spheres && at == self.config.dt && scratch.shapes.len() == n);
+        let result = if spheres {
+            self.step_with::<true>(&mut scratch)
+        } else {
+            self.step_with::<false>(&mut scratch)
+        };
         self.scratch = scratch;
         result
     }
 
-    fn step_with(&mut self, scratch: &mut Scratch) -> Result<(), DemError> {
+    /// One step; `SPHERES`: every grain is an exact sphere (see [`Simulation::step`]).
+    fn step_with<const SPHERES: bool>(&mut self, scratch: &mut Scratch) -> Result<(), DemError> {
         let dt = self.config.dt;
         let first = self.step == 0;
         // Time since the last force evaluation: 0 at the very first one (pre-existing contacts
@@ -906,6 +928,12 @@ impl Simulation {
             prepared = prepare(&self.grains, &self.verlet, scratch, dt);
         }
         let rebuild = prepared.rebuild;
+        // (The grains' shapes are what they were when `step` looked: a reorder permutes them.)
+        assert!(
+            !SPHERES || prepared.spheres,
+            "a sphere step for a bed that is not"
+        );
+        let (spheres, all_spheres) = (SPHERES, prepared.spheres);
         let shapes = &scratch.shapes;
         times.shapes += clock.lap();
         if rebuild {
@@ -1143,13 +1171,15 @@ impl Simulation {
             // line of each shape), then along the direction that separated them last time,
             // which `h.point` holds out of contact (the law reads it only in contact). Either
             // gives the answer the solve would.
+            // (A pair of spheres never keeps a direction: their closed form is exact, and all its
+            // misses reset the slot.)
             if h.normal == DVec3::ZERO {
                 let (e1, e2) = (&shapes[i], &shapes[j]);
                 if bounding_spheres_apart(e1, e2)
-                    || (h.point != DVec3::ZERO && separated_along(e1, e2, h.point))
+                    || (!spheres && h.point != DVec3::ZERO && separated_along(e1, e2, h.point))
                 {
                     // Nothing to forget: out of contact the slot holds at most that direction.
-                    let status = if e1.is_sphere() && e2.is_sphere() {
+                    let status = if spheres || (e1.is_sphere() && e2.is_sphere()) {
                         ContactStatus::ClosedForm
                     } else {
                         ContactStatus::Separated
@@ -1161,9 +1191,12 @@ impl Simulation {
                     return r;
                 }
             }
-            let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
-            let geom =
-                ellipsoid_ellipsoid_without_tensors(&shapes[i], &shapes[j], warm, &cfg.solver);
+            let geom = if spheres {
+                sphere_pair_without_tensors(&shapes[i], &shapes[j])
+            } else {
+                let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
+                ellipsoid_ellipsoid_without_tensors(&shapes[i], &shapes[j], warm, &cfg.solver)
+            };
             let status = Some((geom.status, geom.iterations));
             if !geom.overlaps() {
                 reset(h);
@@ -1528,10 +1561,11 @@ impl Simulation {
             Prepared {
                 invalid: parts.iter().any(|p| p.1),
                 rebuild: stale || parts.iter().any(|p| p.2),
+                spheres: all_spheres,
             },
         ));
         let mut sum = [0.0; 4];
-        for (a, _, _) in &parts {
+        for (a, ..) in &parts {
             for (s, x) in sum.iter_mut().zip(a) {
                 *s += x;
             }
@@ -1612,6 +1646,59 @@ impl Simulation {
             step: self.step,
             time: self.time,
             diagnosis,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DQuat;
+    use micromorph_contact::{Law, Material};
+    use micromorph_geometry::SolverOptions;
+    use micromorph_integrator::BodyFlags;
+
+    /// The step of a bed of spheres is taken only when every grain is an exact sphere: one
+    /// grain a thousandth off makes the bed general (tests/engine.rs checks that the two steps
+    /// agree to the bit on spheres).
+    #[test]
+    fn only_a_bed_of_exact_spheres_steps_as_spheres() {
+        let config = EngineConfig {
+            dt: 1e-6,
+            gravity: DVec3::new(0.0, 0.0, -9.81),
+            law: Law::HertzMindlin,
+            materials: vec![Material::new(1e8, 0.25, 2650.0).unwrap()],
+            friction: 0.5,
+            wall_friction: 0.5,
+            pair_friction: vec![],
+            damping_ratio: 0.3,
+            background_damping: 0.0,
+            skin: 2e-4,
+            solver: SolverOptions::default(),
+            max_overlap_ratio: 0.3,
+            reorder_every: 0,
+        };
+        let r = 1e-3;
+        for (last, spheres) in [
+            (DVec3::splat(r), true),
+            (DVec3::new(r, r, 0.999 * r), false),
+        ] {
+            let mut grains = Grains::default();
+            for k in 0..3u64 {
+                let axes = if k == 2 { last } else { DVec3::splat(r) };
+                let at = DVec3::new(2.5 * r * k as f64, 0.0, 0.0);
+                let body = RigidBody::new(
+                    at,
+                    DQuat::IDENTITY,
+                    1e-5,
+                    DVec3::splat(4e-12),
+                    BodyFlags::default(),
+                );
+                grains.push(k, axes, 0, body);
+            }
+            let mut sim = Simulation::new(config.clone(), grains, vec![], vec![], 1).unwrap();
+            sim.step().unwrap();
+            assert_eq!(sim.scratch.next.map(|(_, p)| p.spheres), Some(spheres));
         }
     }
 }

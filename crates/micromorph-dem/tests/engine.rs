@@ -104,6 +104,55 @@ fn deposition_is_bitwise_identical_for_any_thread_count() {
 }
 
 #[test]
+fn a_sphere_bed_takes_its_own_pair_loop_to_the_same_bits() {
+    // From its second step on, a bed of exact spheres takes the step whose pair loop skips the
+    // per-pair shape tests. Touching the grains before every step (`grains_mut` drops what the
+    // last step prepared) keeps the twin on the general loop, which asks each pair. Thrown at
+    // each other and at the walls, both must agree to the bit: state, energy account, solver
+    // statistics (the checkpoint) and contact records.
+    let spheres = Gradation {
+        semi_axis: vec![2.0e-3, 1.5e-3, 1.0e-3],
+        fraction: vec![0.3, 0.4, 0.3],
+        ratio_b: 1.0,
+        ratio_c: 1.0,
+    };
+    let mut fast = bed_of(600, 0.04, config(2e-6, 5e7, 0.3, 0.0), 4, spheres);
+    let mut rng = Rng::new(7);
+    for b in &mut fast.grains_mut().body {
+        b.velocity = DVec3::new(
+            rng.range(-2.0, 2.0),
+            rng.range(-2.0, 2.0),
+            rng.range(-2.0, 2.0),
+        );
+        b.angular_momentum_world = 1e-9 * DVec3::new(rng.normal(), rng.normal(), rng.normal());
+    }
+    let mut general = fast.clone();
+    let grain_pairs = |sim: &Simulation| {
+        sim.contacts()
+            .iter()
+            .filter(|c| matches!(c.partner, micromorph_dem::Partner::Grain(_)))
+            .count()
+    };
+    // Pair contacts summed over the steps: the collisions the comparison has covered.
+    let mut contact_steps = 0;
+    for _ in 0..4000 {
+        fast.step().unwrap();
+        general.grains_mut();
+        general.step().unwrap();
+        contact_steps += grain_pairs(&fast);
+    }
+    assert!(
+        contact_steps > 50_000,
+        "only {contact_steps} pair contacts over the steps"
+    );
+    assert!(
+        fast.checkpoint_bytes() == general.checkpoint_bytes(),
+        "the sphere loop and the general loop differ"
+    );
+    assert_eq!(fast.contacts(), general.contacts());
+}
+
+#[test]
 fn resumed_run_ends_bitwise_identical() {
     // Past the first landings, so contacts with tangential history cross the checkpoint.
     let mut a = bed(300, 0.04, config(4e-6, 5e7, 0.3, 0.0), 5);

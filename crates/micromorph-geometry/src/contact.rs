@@ -352,17 +352,25 @@ fn contact<const TENSORS: bool>(
     options: &SolverOptions,
 ) -> ContactGeometry {
     if e1.is_sphere() && e2.is_sphere() {
-        let mut g =
-            crate::sphere_sphere(e1.center(), e1.semi_axes().x, e2.center(), e2.semi_axes().x);
-        if !TENSORS {
-            // Stated, not left to the optimiser: a caller that passes the geometry on by
-            // reference (a contact law out of line) would otherwise have them built.
-            g.curvature1 = DMat3::ZERO;
-            g.curvature2 = DMat3::ZERO;
-        }
-        return g;
+        return if TENSORS {
+            crate::sphere_sphere(e1.center(), e1.semi_axes().x, e2.center(), e2.semi_axes().x)
+        } else {
+            sphere_pair_without_tensors(e1, e2)
+        };
     }
     solve::<TENSORS>(e1, e2, warm_start, options)
+}
+
+/// [`ellipsoid_ellipsoid_without_tensors`] of two bodies the caller knows to be exact spheres
+/// (not checked: a bed of spheres asks once, not per pair). The same bits.
+#[inline(always)]
+pub fn sphere_pair_without_tensors(e1: &Ellipsoid, e2: &Ellipsoid) -> ContactGeometry {
+    let mut g = crate::sphere_sphere(e1.center(), e1.semi_axes().x, e2.center(), e2.semi_axes().x);
+    // Stated, not left to the optimiser: a caller that passes the geometry on by reference
+    // (a contact law out of line) would otherwise have them built.
+    g.curvature1 = DMat3::ZERO;
+    g.curvature2 = DMat3::ZERO;
+    g
 }
 
 /// The Newton solve of [`ellipsoid_ellipsoid`] for a pair that is not two spheres; the

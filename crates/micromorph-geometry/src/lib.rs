@@ -44,7 +44,7 @@ mod sphere;
 pub use aabb::Aabb;
 pub use contact::{
     ContactGeometry, ContactStatus, SolverOptions, bounding_spheres_apart, ellipsoid_ellipsoid,
-    ellipsoid_ellipsoid_without_tensors, separated_along,
+    ellipsoid_ellipsoid_without_tensors, separated_along, sphere_pair_without_tensors,
 };
 pub use ellipsoid::{Ellipsoid, ShapeError};
 pub use plane::{Plane, ellipsoid_plane};
