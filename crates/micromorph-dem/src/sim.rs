@@ -196,33 +196,16 @@ struct GrainSums {
     depth_ratio: f64,
 }
 
-/// What one chunk of grains adds up to (wall and body energies, body forces; with the complete
-/// loads, the unbalanced-force sums) and what the watchdog needs from it: the first grain with
-/// a non-finite force or torque and the deepest wall or body overlap (ratio, grain; ties to the
-/// lower index).
+/// What one chunk of grains' wall and body contacts add up to (energies, power, body forces)
+/// and what the watchdog needs from them: the deepest wall or body overlap (ratio, grain; ties
+/// to the lower index).
 #[derive(Clone, Copy, Debug, Default)]
 struct GrainTotals {
     elastic: f64,
     dissipated: f64,
     power: f64,
-    net: f64,
-    contact: f64,
     body_force: [DVec3; MAX_KINEMATIC],
-    non_finite: Option<usize>,
     worst: (f64, usize),
-}
-
-impl GrainTotals {
-    /// Adds grain `g`'s complete load to the unbalanced-force sums (`weight`: the grain's
-    /// weight, N, zero when its gravity is off), and notes the grain when its load is not finite
-    /// and no earlier grain of the chunk's was.
-    fn add_load(&mut self, load: &GrainLoad, weight: DVec3, g: usize) {
-        self.net += (load.force + weight).length();
-        self.contact += load.contact_force_sum;
-        if self.non_finite.is_none() && !(load.force.is_finite() && load.torque.is_finite()) {
-            self.non_finite = Some(g);
-        }
-    }
 }
 
 /// What [`prepare`] found.
@@ -240,8 +223,8 @@ struct Prepared {
 }
 
 /// One parallel pass over the bodies that writes everything the pair and grain loops read of
-/// them: the shape, the motion, and the mass and gravity flag packed apart (the pair loop would
-/// otherwise touch a whole rigid body's cache line for one number). The same pass checks each
+/// them: the shape, the motion, and the mass packed apart (the pair loop would otherwise touch a
+/// whole rigid body's cache line for one number). The same pass checks each
 /// grain's displacement against the Verlet skin. Needed only when the last step's integration,
 /// which does the same per grain while it holds the body, did not (see `Scratch::next`).
 fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64) -> Prepared {
@@ -259,9 +242,8 @@ fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64)
         .zip(scratch.shapes.par_iter_mut())
         .zip(scratch.motions.par_iter_mut())
         .zip(scratch.masses.par_iter_mut())
-        .zip(scratch.gravity_on.par_iter_mut())
         .enumerate()
-        .for_each(|(k, (((((b, a), shape), motion), mass), gravity))| {
+        .for_each(|(k, ((((b, a), shape), motion), mass))| {
             let (bad, far) = prepare_grain(
                 b,
                 &b.inverse_inertia(),
@@ -269,7 +251,7 @@ fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64)
                 (!stale).then(|| reference[k]),
                 verlet,
                 dt,
-                (&mut *shape, motion, mass, gravity),
+                (&mut *shape, motion, mass),
             );
             if bad {
                 invalid.store(true, Ordering::Relaxed);
@@ -289,7 +271,7 @@ fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64)
 }
 
 /// One grain's part of [`prepare`]: writes its shape (a unit-sphere placeholder when the pose
-/// cannot be one), motion, mass and gravity flag, and returns (invalid, moved beyond the skin
+/// cannot be one), motion and mass, and returns (invalid, moved beyond the skin
 /// from `reference`). `inverse` is the body's inverse inertia at its current orientation.
 #[inline(always)]
 fn prepare_grain(
@@ -299,7 +281,7 @@ fn prepare_grain(
     reference: Option<DVec3>,
     verlet: &VerletList,
     dt: f64,
-    (shape, motion, mass, gravity): (&mut Ellipsoid, &mut BodyMotion, &mut f64, &mut bool),
+    (shape, motion, mass): (&mut Ellipsoid, &mut BodyMotion, &mut f64),
 ) -> (bool, bool) {
     let mut invalid = false;
     *shape = Ellipsoid::new(b.position, b.orientation, a).unwrap_or_else(|_| {
@@ -315,7 +297,6 @@ fn prepare_grain(
         angular_velocity: b.angular_velocity_now_with(inverse, dt),
     };
     *mass = b.mass;
-    *gravity = b.flags.gravity;
     (invalid, moved)
 }
 
@@ -332,8 +313,6 @@ struct Scratch {
     positions: Vec<DVec3>,
     motions: Vec<BodyMotion>,
     masses: Vec<f64>,
-    /// Gravity flag of each grain, packed apart for the unbalanced-force sums.
-    gravity_on: Vec<bool>,
     /// Results of the pairs that cross between the narrow phase's tasks, by pair index
     /// (only those entries are written and read).
     results: Vec<PairResult>,
@@ -354,7 +333,6 @@ impl Scratch {
         self.shapes.resize(n, placeholder_shape());
         self.motions.resize(n, BodyMotion::default());
         self.masses.resize(n, 0.0);
-        self.gravity_on.resize(n, false);
     }
 }
 
@@ -948,7 +926,7 @@ impl Simulation {
         let cfg = &self.config;
         let grains = &self.grains;
         let motions = &scratch.motions;
-        let (masses, gravity_on) = (&scratch.masses, &scratch.gravity_on);
+        let masses = &scratch.masses;
         let nm = cfg.materials.len();
         let record = self.record_contacts;
 
@@ -1091,13 +1069,6 @@ impl Simulation {
             *touched = now_touched;
             s
         };
-        let weight = |g: usize| {
-            if gravity_on[g] {
-                cfg.gravity * masses[g]
-            } else {
-                DVec3::ZERO
-            }
-        };
         // Grains in fixed chunks: each chunk sums its grains' wall and body contacts in index
         // order (energies, body forces, the deepest overlap): they start the grains' loads,
         // which the pairs add to below. The chunks are combined in order below: the same bits
@@ -1146,7 +1117,7 @@ impl Simulation {
                 .collect()
         };
         scratch.loads.resize(n, GrainLoad::default());
-        let mut totals = grain_pass(
+        let totals = grain_pass(
             &mut scratch.loads,
             &mut self.ext_touched,
             &mut self.ext_hist,
@@ -1300,7 +1271,7 @@ impl Simulation {
                               loads: &mut [GrainLoad],
                               hist: &mut [ContactHistory],
                               mut recs: Option<&mut [Option<ContactRecord>]>|
-         -> Vec<SummaryPiece> {
+         -> (Vec<SummaryPiece>, Option<usize>) {
             let g0 = range.grains.start;
             // First the pairs from earlier blocks, which lead each grain's CSR order.
             if g0 > 0 {
@@ -1359,7 +1330,14 @@ impl Simulation {
                 });
                 a = b;
             }
-            pieces
+            // The range's loads are complete now (pairs to later blocks were added above, and
+            // those from earlier blocks first): the first grain whose load is not finite, read
+            // while the loads are still in cache.
+            let non_finite = loads
+                .iter()
+                .position(|l| !(l.force.is_finite() && l.torque.is_finite()))
+                .map(|k| g0 + k);
+            (pieces, non_finite)
         };
         let loads =
             pair_ranges::split_spans(&mut scratch.loads, ranges.iter().map(|r| r.grains.clone()));
@@ -1377,11 +1355,13 @@ impl Simulation {
             .zip(recs)
             .map(|(((r, l), h), rec)| (r, l, h, rec))
             .collect();
-        let pieces: Vec<Vec<SummaryPiece>> = tasks
+        let (pieces, non_finite): (Vec<Vec<SummaryPiece>>, Vec<Option<usize>>) = tasks
             .into_par_iter()
             .with_max_len(1)
             .map(|(r, loads, hist, recs)| range_of_pairs(r, loads, hist, recs))
-            .collect();
+            .unzip();
+        // The tasks' ranges follow the grain order: the first one found is the lowest index.
+        let non_finite = non_finite.into_iter().flatten().next();
         let mut summaries: Vec<PairSummary> = Vec::new();
         for piece in pieces.into_iter().flatten() {
             match piece {
@@ -1398,22 +1378,9 @@ impl Simulation {
         }
         times.narrow += clock.lap();
 
-        // 5. Per grain, the complete loads' unbalanced-force sums and the first grain with a
-        // non-finite one, in the grain chunks of the pass above.
-        totals
-            .par_iter_mut()
-            .zip(scratch.loads.par_chunks(GRAIN_CHUNK))
-            .enumerate()
-            .for_each(|(c, (t, loads))| {
-                for (k, load) in loads.iter().enumerate() {
-                    let g = c * GRAIN_CHUNK + k;
-                    t.add_load(load, weight(g), g);
-                }
-            });
         let loads = &scratch.loads;
-        times.grains += clock.lap();
 
-        // 6. The pair chunks' sums combined in order; the deepest overlap (ties to the lower
+        // 5. The pair chunks' sums combined in order; the deepest overlap (ties to the lower
         // index).
         let mut pair_total = PairSummary::default();
         for sum in &summaries {
@@ -1435,7 +1402,7 @@ impl Simulation {
                 ),
             );
         }
-        if let Some(g) = totals.iter().find_map(|t| t.non_finite) {
+        if let Some(g) = non_finite {
             return Err(self.unstable(format!(
                 "grain {}: non-finite force {:?}",
                 grains.id[g],
@@ -1457,7 +1424,7 @@ impl Simulation {
             )));
         }
 
-        // 7. Records (in pair order, collected in parallel), statistics, contact energies.
+        // 6. Records (in pair order, collected in parallel), statistics, contact energies.
         self.stats.merge(&pair_total.stats);
         let mut elastic = pair_total.elastic;
         let mut dissipated = pair_total.dissipated;
@@ -1468,7 +1435,6 @@ impl Simulation {
         }
         let mut power = 0.0;
         let mut body_forces = vec![DVec3::ZERO; bodies.len()];
-        let (mut net, mut contact) = (0.0, 0.0);
         for t in &totals {
             elastic += t.elastic;
             dissipated += t.dissipated;
@@ -1476,28 +1442,25 @@ impl Simulation {
             for (f, g) in body_forces.iter_mut().zip(&t.body_force[..bodies.len()]) {
                 *f += *g;
             }
-            net += t.net;
-            contact += t.contact;
         }
         if record {
             self.records.extend(scratch.ext_records.iter().flatten());
         }
         self.body_forces = body_forces;
-        self.unbalanced = if contact > 0.0 { net / contact } else { 0.0 };
 
         times.reduce += clock.lap();
 
-        // 8. Integrate (first step: shift to the leapfrog half step).
+        // 7. Integrate (first step: shift to the leapfrog half step).
         let gravity = cfg.gravity;
         let alpha = cfg.background_damping;
         // Fixed chunks again (see the grain loads above): each chunk integrates its grains and
-        // sums their energies in index order.
+        // sums their energies and unbalanced-force terms in index order.
         let stale = self.verlet.stale(n);
         let verlet = &self.verlet;
         let reference = verlet.reference_positions();
         let (shapes, motions) = (&mut scratch.shapes, &mut scratch.motions);
-        let (masses, gravity_on) = (&mut scratch.masses, &mut scratch.gravity_on);
-        let parts: Vec<([f64; 4], bool, bool)> = self
+        let masses = &mut scratch.masses;
+        let parts: Vec<([f64; 6], bool, bool)> = self
             .grains
             .body
             .par_chunks_mut(GRAIN_CHUNK)
@@ -1506,13 +1469,21 @@ impl Simulation {
             .zip(shapes.par_chunks_mut(GRAIN_CHUNK))
             .zip(motions.par_chunks_mut(GRAIN_CHUNK))
             .zip(masses.par_chunks_mut(GRAIN_CHUNK))
-            .zip(gravity_on.par_chunks_mut(GRAIN_CHUNK))
             .enumerate()
             .map(
-                |(c, ((((((bodies, loads), axes), shapes), motions), masses), gravity_on))| {
-                    let mut a = [0.0; 4];
+                |(c, (((((bodies, loads), axes), shapes), motions), masses))| {
+                    let mut a = [0.0; 6];
                     let (mut invalid, mut moved) = (false, false);
                     for (k, (b, s)) in bodies.iter_mut().zip(loads).enumerate() {
+                        // The unbalanced-force terms (N): |contact forces + weight| and the sum
+                        // of the contact forces' magnitudes.
+                        let weight = if b.flags.gravity {
+                            gravity * b.mass
+                        } else {
+                            DVec3::ZERO
+                        };
+                        a[4] += (s.force + weight).length();
+                        a[5] += s.contact_force_sum;
                         if first {
                             b.start_half_step(s.force, s.torque, gravity, dt);
                         }
@@ -1542,12 +1513,7 @@ impl Simulation {
                             (!stale).then(|| reference[g]),
                             verlet,
                             dt,
-                            (
-                                &mut shapes[k],
-                                &mut motions[k],
-                                &mut masses[k],
-                                &mut gravity_on[k],
-                            ),
+                            (&mut shapes[k], &mut motions[k], &mut masses[k]),
                         );
                         invalid |= bad;
                         moved |= far;
@@ -1564,7 +1530,7 @@ impl Simulation {
                 spheres: all_spheres,
             },
         ));
-        let mut sum = [0.0; 4];
+        let mut sum = [0.0; 6];
         for (a, ..) in &parts {
             for (s, x) in sum.iter_mut().zip(a) {
                 *s += x;
@@ -1582,6 +1548,8 @@ impl Simulation {
         self.energy = e;
         self.energy.dissipated_pending = sum[2];
         self.energy.dissipated += self.energy.dissipated_pending;
+        let (net, contact) = (sum[4], sum[5]);
+        self.unbalanced = if contact > 0.0 { net / contact } else { 0.0 };
         self.step += 1;
         self.time += dt;
         times.integrate += clock.lap();

@@ -520,6 +520,57 @@ fn a_non_finite_pose_stops_the_step_naming_the_grain() {
 }
 
 #[test]
+fn a_non_finite_force_stops_the_step_before_anything_moves() {
+    // A finite pose with a non-finite velocity (a corrupted restart): the dashpots of its
+    // contacts turn it into non-finite forces on it and its partners. The step stops before
+    // integrating any grain, and names the lowest grain whose load is not finite, the same for
+    // any thread count (each thread checks its own block of grains).
+    let stop = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = bed(300, 0.04, config(4e-6, 5e7, 0.3, 0.0), 5);
+            let mut rng = Rng::new(2);
+            for b in &mut sim.grains_mut().body {
+                b.velocity = DVec3::new(rng.range(-2.0, 2.0), rng.range(-2.0, 2.0), -1.0);
+            }
+            run(&mut sim, 1000);
+            // The highest-index grain with a grain partner: some lower grain shares its NaN.
+            let k = sim
+                .contacts()
+                .iter()
+                .filter_map(|c| match c.partner {
+                    micromorph_dem::Partner::Grain(j) => Some(j as usize),
+                    _ => None,
+                })
+                .max()
+                .expect("grain pairs in contact");
+            sim.grains_mut().body[k].velocity.x = f64::NAN;
+            // (Compared as printed: the NaN is not equal to itself.)
+            let before = format!("{:?}", sim.grains());
+            let msg = sim
+                .step()
+                .expect_err("a NaN force must stop the step")
+                .to_string();
+            assert!(
+                format!("{:?}", sim.grains()) == before,
+                "grains moved in the stopped step"
+            );
+            (msg, sim.grains().id[k])
+        })
+    };
+    let (msg, id) = stop(1);
+    assert!(msg.contains("non-finite force"), "{msg}");
+    assert!(
+        !msg.contains(&format!("grain {id}:")),
+        "not the lowest grain: {msg}"
+    );
+    assert_eq!(stop(2).0, msg);
+}
+
+#[test]
 fn grains_added_after_construction_are_refused() {
     // The contact state is laid out per grain at construction: a grain pushed through the
     // public store afterwards would be paired with another grain's histories.
