@@ -835,9 +835,9 @@ impl Simulation {
     /// is then the last finite one, ready to be checkpointed.
     pub fn step(&mut self) -> Result<(), DemError> {
         let mut scratch = std::mem::take(&mut self.scratch);
-        // A bed of exact spheres (known from the last step's integration) takes the instance
-        // whose pair loop skips the per-pair shape tests; any other step takes the general one,
-        // which gives the same bits for spheres, only slower.
+        // A bed of exact spheres (as found when the shapes the last step left were first built)
+        // takes the instance whose pair loop skips the per-pair shape tests. Any other step
+        // takes the general one, which gives the same bits for spheres, only slower.
         let n = self.grains.len();
         let spheres = matches!(scratch.next, Some((at, p))
             if p.spheres && at == self.config.dt && scratch.shapes.len() == n);
