@@ -30,11 +30,17 @@ pub fn rotation(k: usize, round: usize) -> Vec<usize> {
     (0..k).map(|i| (i + round) % k).collect()
 }
 
-/// Median of `v` (the upper one for an even count); `NaN` for an empty `v`.
+/// Median of `v` (the mean of the middle two for an even count); `NaN` for an empty `v`.
 pub fn median(v: &[f64]) -> f64 {
     let mut v = v.to_vec();
     v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+    let n = v.len();
+    match n {
+        0 => f64::NAN,
+        _ if n % 2 == 1 => v[n / 2],
+        // An even count: the mean of the middle two, not the upper one (4 repeats are common).
+        _ => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
 }
 
 /// One run's figures, read from its `bench scene=…` line: rate (particle-steps/s) and the
@@ -213,6 +219,13 @@ pub fn run(root: &Path, binaries: &[String], rounds: usize, args: &[String]) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn median_of_an_even_count_is_the_mean_of_the_middle_two() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert!(median(&[]).is_nan());
+    }
 
     /// Over any `k` consecutive rounds every binary takes every place exactly once, and each
     /// round runs every binary once.
