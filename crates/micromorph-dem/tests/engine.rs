@@ -43,6 +43,27 @@ fn bed_of(n: usize, side: f64, cfg: EngineConfig, seed: u64, gradation: Gradatio
     Simulation::new(cfg, grains, walls, vec![], seed).unwrap()
 }
 
+/// Throws every grain at up to 2 m/s along each axis, with a small random spin (seeded).
+fn throw(sim: &mut Simulation, seed: u64) {
+    let mut rng = Rng::new(seed);
+    for b in &mut sim.grains_mut().body {
+        b.velocity = DVec3::new(
+            rng.range(-2.0, 2.0),
+            rng.range(-2.0, 2.0),
+            rng.range(-2.0, 2.0),
+        );
+        b.angular_momentum_world = 1e-9 * DVec3::new(rng.normal(), rng.normal(), rng.normal());
+    }
+}
+
+/// Grain–grain contacts of the last step.
+fn grain_pairs(sim: &Simulation) -> usize {
+    sim.contacts()
+        .iter()
+        .filter(|c| matches!(c.partner, micromorph_dem::Partner::Grain(_)))
+        .count()
+}
+
 fn run(sim: &mut Simulation, steps: usize) {
     for _ in 0..steps {
         sim.step().unwrap();
@@ -61,15 +82,7 @@ fn deposition_is_bitwise_identical_for_any_thread_count() {
         let mut cfg = config(2e-6, 5e7, 0.3, 0.0);
         cfg.reorder_every = 1;
         let mut sim = bed(2000, 0.06, cfg, 11);
-        let mut rng = Rng::new(3);
-        for b in &mut sim.grains_mut().body {
-            b.velocity = DVec3::new(
-                rng.range(-2.0, 2.0),
-                rng.range(-2.0, 2.0),
-                rng.range(-2.0, 2.0),
-            );
-            b.angular_momentum_world = 1e-9 * DVec3::new(rng.normal(), rng.normal(), rng.normal());
-        }
+        throw(&mut sim, 3);
         sim
     };
     let run_with = |threads: usize| {
@@ -80,11 +93,7 @@ fn deposition_is_bitwise_identical_for_any_thread_count() {
         pool.install(|| {
             let mut sim = make();
             run(&mut sim, 1000);
-            let pairs = sim
-                .contacts()
-                .iter()
-                .filter(|c| matches!(c.partner, micromorph_dem::Partner::Grain(_)))
-                .count();
+            let pairs = grain_pairs(&sim);
             (sim.checkpoint_bytes(), sim.contacts().to_vec(), pairs)
         })
     };
@@ -117,22 +126,8 @@ fn a_sphere_bed_takes_its_own_pair_loop_to_the_same_bits() {
         ratio_c: 1.0,
     };
     let mut fast = bed_of(600, 0.04, config(2e-6, 5e7, 0.3, 0.0), 4, spheres);
-    let mut rng = Rng::new(7);
-    for b in &mut fast.grains_mut().body {
-        b.velocity = DVec3::new(
-            rng.range(-2.0, 2.0),
-            rng.range(-2.0, 2.0),
-            rng.range(-2.0, 2.0),
-        );
-        b.angular_momentum_world = 1e-9 * DVec3::new(rng.normal(), rng.normal(), rng.normal());
-    }
+    throw(&mut fast, 7);
     let mut general = fast.clone();
-    let grain_pairs = |sim: &Simulation| {
-        sim.contacts()
-            .iter()
-            .filter(|c| matches!(c.partner, micromorph_dem::Partner::Grain(_)))
-            .count()
-    };
     // Pair contacts summed over the steps: the collisions the comparison has covered.
     let mut contact_steps = 0;
     for _ in 0..4000 {
@@ -532,10 +527,7 @@ fn a_non_finite_force_stops_the_step_before_anything_moves() {
             .unwrap();
         pool.install(|| {
             let mut sim = bed(300, 0.04, config(4e-6, 5e7, 0.3, 0.0), 5);
-            let mut rng = Rng::new(2);
-            for b in &mut sim.grains_mut().body {
-                b.velocity = DVec3::new(rng.range(-2.0, 2.0), rng.range(-2.0, 2.0), -1.0);
-            }
+            throw(&mut sim, 2);
             run(&mut sim, 1000);
             // The highest-index grain with a grain partner: some lower grain shares its NaN.
             let k = sim
