@@ -64,6 +64,15 @@ fn grain_pairs(sim: &Simulation) -> usize {
         .count()
 }
 
+/// `f` run on a pool of `threads` threads.
+fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(f)
+}
+
 fn run(sim: &mut Simulation, steps: usize) {
     for _ in 0..steps {
         sim.step().unwrap();
@@ -86,11 +95,7 @@ fn deposition_is_bitwise_identical_for_any_thread_count() {
         sim
     };
     let run_with = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        on_threads(threads, || {
             let mut sim = make();
             run(&mut sim, 1000);
             let pairs = grain_pairs(&sim);
@@ -521,11 +526,7 @@ fn a_non_finite_force_stops_the_step_before_anything_moves() {
     // integrating any grain, and names the lowest grain whose load is not finite, the same for
     // any thread count (each thread checks its own block of grains).
     let stop = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        on_threads(threads, || {
             let mut sim = bed(300, 0.04, config(4e-6, 5e7, 0.3, 0.0), 5);
             throw(&mut sim, 2);
             run(&mut sim, 1000);
