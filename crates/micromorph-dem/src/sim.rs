@@ -1453,6 +1453,7 @@ impl Simulation {
         // 7. Integrate (first step: shift to the leapfrog half step).
         let gravity = cfg.gravity;
         let alpha = cfg.background_damping;
+        let factors = micromorph_integrator::damping_factors(alpha, dt);
         // Fixed chunks again (see the grain loads above): each chunk integrates its grains and
         // sums their energies and unbalanced-force terms in index order.
         let stale = self.verlet.stale(n);
@@ -1488,7 +1489,7 @@ impl Simulation {
                             b.start_half_step(s.force, s.torque, gravity, dt);
                         }
                         let (v0, l0) = (b.velocity, b.angular_momentum_world);
-                        b.step(s.force, s.torque, gravity, dt, alpha);
+                        b.step_with_factors(s.force, s.torque, gravity, dt, factors);
                         // Full-step velocity at n = mean of the half steps around it.
                         let v = 0.5 * (v0 + b.velocity);
                         let l = 0.5 * (l0 + b.angular_momentum_world);

@@ -190,7 +190,19 @@ impl RigidBody {
     /// background damping rate, applied to both velocity and angular momentum in implicit form.
     /// Afterwards position and orientation are at n + 1, velocity and angular momentum at n + ½.
     pub fn step(&mut self, force: DVec3, torque: DVec3, gravity: DVec3, dt: f64, alpha: f64) {
-        let (f1, f2) = damping_factors(alpha, dt);
+        self.step_with_factors(force, torque, gravity, dt, damping_factors(alpha, dt));
+    }
+
+    /// [`RigidBody::step`] with the damping factors `(f1, f2)` of [`damping_factors`] computed
+    /// once for many bodies (the same bits): a DEM step saves two divisions per grain.
+    pub fn step_with_factors(
+        &mut self,
+        force: DVec3,
+        torque: DVec3,
+        gravity: DVec3,
+        dt: f64,
+        (f1, f2): (f64, f64),
+    ) {
         let total = self.total_force(force, gravity);
         self.acceleration = total / self.mass;
         self.torque = torque;
