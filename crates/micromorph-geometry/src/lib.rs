@@ -11,7 +11,7 @@
 //!   method, its failure modes and how they are handled); exact spheres take
 //!   [`sphere_sphere`], a closed form. [`ellipsoid_ellipsoid_without_tensors`] is the same
 //!   solve without the curvature tensors, for a DEM step whose laws read only the effective
-//!   radius.
+//!   radius; [`sphere_pair_without_tensors`] is its answer for two bodies known to be spheres.
 //! * [`ellipsoid_plane`] — closed-form contact with a plane wall.
 //!
 //! Conventions: SI units (metres), f64 throughout, world frame unless a name says otherwise.
