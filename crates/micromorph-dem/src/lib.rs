@@ -42,7 +42,8 @@
 //! }
 //! assert!(!sim.contacts().is_empty()); // it has landed on the floor
 //! ```
-#![forbid(unsafe_code)]
+// One `unsafe` block, a prefetch hint, in `prefetch.rs`; none anywhere else.
+#![deny(unsafe_code)]
 
 mod bed;
 mod checkpoint;
@@ -50,6 +51,7 @@ mod config;
 mod energy;
 mod guard;
 mod pair_ranges;
+mod prefetch;
 pub mod rng;
 mod sim;
 mod timing;

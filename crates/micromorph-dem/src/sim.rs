@@ -18,6 +18,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use crate::config::{DemError, EngineConfig, KinematicBody, Wall};
 use crate::energy::{EnergyLedger, SolverStats};
 use crate::pair_ranges::{self, PairRange};
+use crate::prefetch::prefetch;
 use crate::rng::Rng;
 use crate::timing::{Lap, PhaseTimes};
 
@@ -1233,6 +1234,10 @@ impl Simulation {
         // the larger part of the per-pair output, and memory traffic is what the step costs at
         // large N.
         const PAIR_CHUNK: usize = 1024;
+        // How many pairs ahead the pair loop asks for the partner's shape and motion: 16
+        // (about 2.5 grains) measured as good as 8 and 24 on settled 10k ellipsoids, and
+        // better than 4.
+        const PREFETCH_AHEAD: usize = 16;
         let threads = rayon::current_num_threads();
         let ranges = pair_ranges::split(pairs, n, threads);
         if record {
@@ -1304,6 +1309,12 @@ impl Simulation {
                 let piece = pairs[a..b].iter().zip(&mut hist[a - first..b - first]);
                 for (k, (pair, h)) in piece.enumerate() {
                     let p = a + k;
+                    // The partner of a pair some places ahead, which is not in cache yet (the
+                    // grain itself is: pairs run in grain order).
+                    if let Some(&(_, ahead)) = pairs.get(p + PREFETCH_AHEAD) {
+                        prefetch(&shapes[ahead as usize]);
+                        prefetch(&motions[ahead as usize]);
+                    }
                     let crosses = range.crosses(*pair);
                     let r = if crosses {
                         results[p]

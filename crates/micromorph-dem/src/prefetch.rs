@@ -1,0 +1,43 @@
+//! A software prefetch: the one `unsafe` block of the engine.
+//!
+//! The pair loop reads each pair's partner grain (its shape and motion) at an index that jumps
+//! around the grain arrays; at 10k grains and more those arrays live in L3, and the loop waits
+//! for them, because each pair's work is too long for the processor to reach the next pair's
+//! loads on its own. Asking for the partner of a pair a few places ahead hides that wait:
+//! +10–20 % on settled 10k ellipsoids, +15 % on the peer's 20k spheres (docs/performance.md).
+//!
+//! Stable Rust has no safe prefetch: `_mm_prefetch` is a `#[target_feature(enable = "sse")]`
+//! function, so calling it needs `unsafe` even though SSE is part of every x86-64 target. It
+//! is sound for any address: a prefetch is a hint that never faults and changes no value, and
+//! the addresses here are formed with `wrapping_add` from a live reference. On other
+//! architectures [`prefetch`] does nothing.
+
+/// Asks the processor to bring every cache line of `*value` into L1 (a hint: no effect on any
+/// value read or written).
+#[inline(always)]
+pub(crate) fn prefetch<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        const LINE: usize = 64;
+        let start = value as *const T as *const i8;
+        let size = size_of::<T>().max(1);
+        // Points at most a line apart from the first byte to the last touch every line the
+        // value spans; their number is a constant, so the loop unrolls (the last line may be
+        // asked for twice, which costs one instruction).
+        let hint = |offset: usize| {
+            // SAFETY: `_mm_prefetch` only needs SSE, which every x86-64 target has; a prefetch
+            // never faults and writes nothing, whatever the address.
+            #[allow(unsafe_code)]
+            unsafe {
+                _mm_prefetch::<_MM_HINT_T0>(start.wrapping_add(offset));
+            }
+        };
+        for line in 0..size.div_ceil(LINE) {
+            hint(line * LINE);
+        }
+        hint(size - 1);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
+}
