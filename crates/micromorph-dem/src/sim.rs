@@ -1234,7 +1234,7 @@ impl Simulation {
         // the larger part of the per-pair output, and memory traffic is what the step costs at
         // large N.
         const PAIR_CHUNK: usize = 1024;
-        // How many pairs ahead the pair loop asks for the partner's shape and motion: 16
+        // How many pairs ahead the pair loop asks for the partner's shape, motion and load: 16
         // (about 2.5 grains) measured as good as 8 and 24 on settled 10k ellipsoids, and
         // better than 4.
         const PREFETCH_AHEAD: usize = 16;
@@ -1314,6 +1314,13 @@ impl Simulation {
                     if let Some(&(_, ahead)) = pairs.get(p + PREFETCH_AHEAD) {
                         prefetch(&shapes[ahead as usize]);
                         prefetch(&motions[ahead as usize]);
+                        // And its load, which the pair's force is added to (the task's slice:
+                        // a partner in a later block has none here).
+                        if let Some(load) =
+                            (ahead as usize).checked_sub(g0).and_then(|k| loads.get(k))
+                        {
+                            prefetch(load);
+                        }
                     }
                     let crosses = range.crosses(*pair);
                     let r = if crosses {
