@@ -41,3 +41,22 @@ pub(crate) fn prefetch<T>(value: &T) {
     #[cfg(not(target_arch = "x86_64"))]
     let _ = value;
 }
+
+#[cfg(test)]
+mod tests {
+    use super::prefetch;
+
+    /// A hint never reads: a zero-sized value (whose address is dangling), a value that
+    /// straddles lines and one of many lines are all fine, and nothing they hold changes.
+    #[test]
+    fn a_prefetch_reads_nothing_and_changes_nothing() {
+        prefetch(&());
+        let bytes = [7u8; 200];
+        prefetch(&bytes);
+        prefetch(&bytes[63]);
+        let big = Box::new([1.5f64; 10_000]);
+        prefetch(&*big);
+        assert!(bytes.iter().all(|&b| b == 7));
+        assert!(big.iter().all(|&x| x == 1.5));
+    }
+}
