@@ -1,10 +1,11 @@
 //! A software prefetch: the one `unsafe` block of the engine.
 //!
-//! The pair loop reads each pair's partner grain (its shape and motion) at an index that jumps
-//! around the grain arrays; at 10k grains and more those arrays live in L3, and the loop waits
-//! for them, because each pair's work is too long for the processor to reach the next pair's
-//! loads on its own. Asking for the partner of a pair a few places ahead hides that wait:
-//! +10–20 % on settled 10k ellipsoids, +15 % on the peer's 20k spheres (docs/performance.md).
+//! The pair loop reads each pair's partner grain (its shape, motion and load) at an index that
+//! jumps around the grain arrays; at 10k grains and more those arrays outgrow L2, and the loop
+//! waits for them, because each pair's work is too long for the processor to reach the next
+//! pair's loads on its own. Asking for the partner of a pair a few places ahead hides that
+//! wait: one thread is 9 % faster on settled 10k ellipsoids and 18 % (shape and motion) plus
+//! 4 % (load) on the peer's 20k spheres (docs/performance.md, 2026-12-20).
 //!
 //! Stable Rust has no safe prefetch: `_mm_prefetch` is a `#[target_feature(enable = "sse")]`
 //! function, so calling it needs `unsafe` even though SSE is part of every x86-64 target. It
