@@ -228,10 +228,16 @@ struct Prepared {
 /// whole rigid body's cache line for one number). The same pass checks each
 /// grain's displacement against the Verlet skin. Needed only when the last step's integration,
 /// which does the same per grain while it holds the body, did not (see `Scratch::next`).
-fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64) -> Prepared {
+fn prepare(
+    grains: &Grains,
+    verlet: &VerletList,
+    built_radii: &[f64],
+    scratch: &mut Scratch,
+    dt: f64,
+) -> Prepared {
     let n = grains.len();
     let invalid = AtomicBool::new(false);
-    let stale = verlet.stale(n);
+    let stale = verlet.stale(n) || built_radii.len() != n;
     let moved = AtomicBool::new(false);
     let not_sphere = AtomicBool::new(false);
     let reference = verlet.reference_positions();
@@ -257,7 +263,9 @@ fn prepare(grains: &Grains, verlet: &VerletList, scratch: &mut Scratch, dt: f64)
             if bad {
                 invalid.store(true, Ordering::Relaxed);
             }
-            if far {
+            // A grain grown since the build (its semi-axes changed between steps) may reach
+            // pairs the list does not hold.
+            if far || (!stale && a.max_element() > built_radii[k]) {
                 moved.store(true, Ordering::Relaxed);
             }
             if !shape.is_sphere() {
@@ -360,6 +368,9 @@ pub struct Simulation {
     /// The seeded generator (state saved in checkpoints).
     pub rng: Rng,
     pub(crate) verlet: VerletList,
+    /// Each grain's bounding radius at the last Verlet build (m): a grain grown since (through
+    /// [`Simulation::grains_mut`]) may reach pairs the list does not hold, so it forces a build.
+    built_radii: Vec<f64>,
     pub(crate) pair_hist: Vec<ContactHistory>,
     /// Wall then body histories, `walls.len() + bodies.len()` per grain.
     pub(crate) ext_hist: Vec<ContactHistory>,
@@ -459,6 +470,7 @@ impl Simulation {
         let ext = walls.len() + bodies.len();
         let mut sim = Simulation {
             verlet: VerletList::new(config.skin),
+            built_radii: Vec::new(),
             config,
             grains,
             walls,
@@ -489,9 +501,11 @@ impl Simulation {
         &self.grains
     }
 
-    /// The grains, to change between steps (positions, velocities, orientations, flags). The
-    /// shapes and motions the last step prepared for the next one are dropped, so the next step
-    /// sees every change. The number of grains must not change (the next step refuses it).
+    /// The grains, to change between steps (positions, velocities, orientations, semi-axes,
+    /// flags). The shapes and motions the last step prepared for the next one are dropped, so
+    /// the next step sees every change: a grain moved by more than skin/2, or grown beyond its
+    /// bounding radius at the last pair-list build, gets a new pair list. The number of grains
+    /// must not change (the next step refuses it).
     pub fn grains_mut(&mut self) -> &mut Grains {
         self.forget_prepared();
         &mut self.grains
@@ -727,6 +741,9 @@ impl Simulation {
             .flat_map(|&k| ext[k * chunk..(k + 1) * chunk].iter().copied())
             .collect();
         self.ext_touched = perm.iter().map(|&k| self.ext_touched[k]).collect();
+        if self.built_radii.len() == n {
+            self.built_radii = perm.iter().map(|&k| self.built_radii[k]).collect();
+        }
         let reference = self.verlet.reference_positions();
         let reference: Vec<DVec3> = if reference.len() == n {
             perm.iter().map(|&k| reference[k]).collect()
@@ -792,6 +809,7 @@ impl Simulation {
         radii: &[f64],
     ) {
         self.verlet.build(positions, radii);
+        self.built_radii = radii.to_vec();
         let pairs = self.verlet.pairs();
         let mut hist = vec![ContactHistory::default(); pairs.len()];
         let mut k = 0;
@@ -873,7 +891,7 @@ impl Simulation {
         // last step's integration, unless something they were made from has changed since.
         let mut prepared = match scratch.next.take() {
             Some((at, p)) if at == dt && scratch.shapes.len() == n => p,
-            _ => prepare(&self.grains, &self.verlet, scratch, dt),
+            _ => prepare(&self.grains, &self.verlet, &self.built_radii, scratch, dt),
         };
         // A grain that cannot be a shape (a non-finite pose) stops the step before anything
         // else reads it or reorders it, and the lowest such index is reported, as a serial
@@ -904,7 +922,7 @@ impl Simulation {
                 .is_multiple_of(self.config.reorder_every)
         {
             self.reorder_by_cell();
-            prepared = prepare(&self.grains, &self.verlet, scratch, dt);
+            prepared = prepare(&self.grains, &self.verlet, &self.built_radii, scratch, dt);
         }
         let rebuild = prepared.rebuild;
         // (The grains' shapes are what they were when `step` looked: a reorder permutes them.)
@@ -1589,6 +1607,8 @@ impl Simulation {
         }
         self.forget_prepared();
         self.verlet = verlet;
+        // The saved list was built for these semi-axes (they change only between steps).
+        self.built_radii = self.bounding_radii();
         self.pair_hist = pair_hist;
         self.ext_hist = ext_hist;
         let chunk = (self.walls.len() + self.bodies.len()).max(1);

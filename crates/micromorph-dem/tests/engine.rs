@@ -582,11 +582,9 @@ fn grains_added_after_construction_are_refused() {
     );
 }
 
-#[test]
-fn a_change_through_grains_mut_is_seen_by_the_next_step() {
-    // Each step prepares the next one's shapes and motions while it integrates; a grain moved
-    // between steps must drop them. Two ellipsoids 3 skins apart (no candidate pair); grain 1
-    // is then moved to overlap grain 0 by 1 µm along x, which the next step must find.
+/// Two ellipsoids (semi-axes 2, 1.6, 1.2 mm) end to end along x, 3 skins apart (no candidate
+/// pair), after 3 steps without gravity.
+fn two_grains_three_skins_apart() -> Simulation {
     let axes = DVec3::new(2e-3, 1.6e-3, 1.2e-3);
     let mut grains = Grains::default();
     for (id, x) in [(0, 0.0), (1, 4e-3 + 6e-4)] {
@@ -606,11 +604,19 @@ fn a_change_through_grains_mut_is_seen_by_the_next_step() {
     let mut sim = Simulation::new(cfg, grains, vec![], vec![], 1).unwrap();
     run(&mut sim, 3);
     assert!(sim.contacts().is_empty());
-    let overlap = 1e-6;
-    sim.grains_mut().body[1].position.x = 4e-3 - overlap;
+    sim
+}
+
+/// The next step finds the one contact of depth `overlap` (m) between the two grains of
+/// [`two_grains_three_skins_apart`], and pushes them apart.
+fn assert_tips_overlap(sim: &mut Simulation, overlap: f64) {
     sim.step().unwrap();
     let contacts = sim.contacts();
-    assert_eq!(contacts.len(), 1, "the moved grain's contact was not seen");
+    assert_eq!(
+        contacts.len(),
+        1,
+        "the changed grain's contact was not seen"
+    );
     // Two ellipsoids end to end along their major axes: the depth is the overlap of the tips.
     assert!(
         (contacts[0].depth - overlap).abs() < 1e-12,
@@ -618,6 +624,27 @@ fn a_change_through_grains_mut_is_seen_by_the_next_step() {
         contacts[0].depth
     );
     assert!(sim.grains().body[1].velocity.x > 0.0, "no push apart");
+}
+
+#[test]
+fn a_change_through_grains_mut_is_seen_by_the_next_step() {
+    // Each step prepares the next one's shapes and motions while it integrates; a grain moved
+    // between steps must drop them. Grain 1 is moved to overlap grain 0 by 1 µm along x.
+    let mut sim = two_grains_three_skins_apart();
+    let overlap = 1e-6;
+    sim.grains_mut().body[1].position.x = 4e-3 - overlap;
+    assert_tips_overlap(&mut sim, overlap);
+}
+
+#[test]
+fn a_grain_grown_through_grains_mut_gets_its_new_pairs() {
+    // Grain 1 stays where it is, but its major semi-axis grows by the gap and 1 µm: the pair
+    // list, built for the old bounding radius, holds no pair for it, and the displacement
+    // check sees no motion. The grown radius must force a new list.
+    let mut sim = two_grains_three_skins_apart();
+    let overlap = 1e-6;
+    sim.grains_mut().semi_axes[1].x += 6e-4 + overlap;
+    assert_tips_overlap(&mut sim, overlap);
 }
 
 #[test]
