@@ -55,29 +55,31 @@ pub(crate) fn split(pairs: &[(u32, u32)], n: usize, parts: usize) -> Vec<PairRan
         .collect()
 }
 
-/// Where each range's crossing pairs lie, cut for `parts` workers: the span from a range's first
-/// crossing pair to its end (sorted pairs put them at the end of the range: their first grain
-/// is among its last), split into up to `parts` pieces of about equal length, at least 64 pairs
-/// each. Returns (range index, pair span), in pair order.
-pub(crate) fn crossing_spans(
-    ranges: &[PairRange],
-    pairs: &[(u32, u32)],
-    parts: usize,
-) -> Vec<(usize, Range<usize>)> {
-    let mut spans = Vec::new();
+/// The indices of every range's crossing pairs, ascending. Sorted pairs put them at the end of
+/// their range (their first grain is among its last), interleaved with pairs that stay inside.
+/// Found once per pair list and thread count (the engine keeps the list), not per step.
+pub(crate) fn crossing_pairs(ranges: &[PairRange], pairs: &[(u32, u32)]) -> Vec<u32> {
     // The last block has no later block to cross into (on one thread it is the only one).
     let with_later = ranges.len().saturating_sub(1);
-    for (t, r) in ranges.iter().enumerate().take(with_later) {
-        let Some(first) = r.pairs.clone().find(|&p| r.crosses(pairs[p])) else {
-            continue;
-        };
-        let len = r.pairs.end - first;
-        let pieces = parts.min(len.div_ceil(64)).max(1);
-        spans.extend(
-            (0..pieces).map(|k| (t, first + k * len / pieces..first + (k + 1) * len / pieces)),
-        );
-    }
-    spans
+    ranges
+        .iter()
+        .take(with_later)
+        .flat_map(|r| r.pairs.clone().filter(|&p| r.crosses(pairs[p])))
+        .map(|p| p as u32)
+        .collect()
+}
+
+/// `len` items cut for `parts` workers: up to `parts` consecutive pieces of about equal length,
+/// at least 64 items each (fewer pieces when there is less work); none when `len` is 0.
+pub(crate) fn pieces(len: usize, parts: usize) -> Vec<Range<usize>> {
+    let count = if len == 0 {
+        0
+    } else {
+        parts.clamp(1, (len / 64).max(1))
+    };
+    (0..count)
+        .map(|k| k * len / count..(k + 1) * len / count)
+        .collect()
 }
 
 /// The disjoint sub-slices of `slice` at the ordered, non-overlapping index spans `spans`.
@@ -117,7 +119,7 @@ mod tests {
     use super::*;
 
     /// Every split covers the grains and the pairs once, in order, and gives each range
-    /// exactly the pairs whose first grain it holds; its crossing spans hold its crossing pairs.
+    /// exactly the pairs whose first grain it holds; the crossing list holds their crossing pairs.
     #[test]
     fn ranges_cover_grains_and_pairs_in_order() {
         // Sorted pairs of 50 grains with uneven degrees (grain 7 has many partners).
@@ -152,26 +154,19 @@ mod tests {
                 }
             }
         }
-        // The crossing spans hold every crossing pair of every split, in order, and nothing
-        // before a range's first crossing pair.
-        for parts in [2, 3, 5] {
+        // The crossing list holds exactly the crossing pairs of every split, ascending.
+        for parts in [1, 2, 3, 5] {
             let ranges = split(&pairs, 50, parts);
-            let spans = crossing_spans(&ranges, &pairs, 4);
-            for (p, &pair) in pairs.iter().enumerate() {
-                let t = ranges.iter().position(|r| r.pairs.contains(&p)).unwrap();
-                if ranges[t].crosses(pair) {
-                    assert!(spans.iter().any(|(s, span)| *s == t && span.contains(&p)));
-                }
-            }
-            for w in spans.windows(2) {
-                assert!(w[0].1.end <= w[1].1.start);
-            }
-            for (t, span) in &spans {
-                assert!(
-                    ranges[*t].crosses(pairs[span.start]) || span.start > ranges[*t].pairs.start
-                );
-                assert!(span.end <= ranges[*t].pairs.end);
-            }
+            let crossing = crossing_pairs(&ranges, &pairs);
+            let expected: Vec<u32> = (0..pairs.len())
+                .filter(|&p| {
+                    let t = ranges.iter().position(|r| r.pairs.contains(&p)).unwrap();
+                    ranges[t].crosses(pairs[p])
+                })
+                .map(|p| p as u32)
+                .collect();
+            assert_eq!(crossing, expected, "{parts} parts");
+            assert_eq!(crossing.is_empty(), parts == 1);
         }
         // Two parts balance the pairs to within one grain's degree.
         let two = split(&pairs, 50, 2);
@@ -192,6 +187,33 @@ mod tests {
                 pairs: 0..0
             }]
         );
+    }
+
+    /// The pieces cover the items once, in order, balanced to one item, none shorter than 64
+    /// unless there is only one.
+    #[test]
+    fn pieces_cover_the_items_evenly() {
+        for len in [0, 1, 63, 64, 65, 127, 128, 1000, 3015] {
+            for parts in [1, 2, 3, 8] {
+                let p = pieces(len, parts);
+                assert!(p.len() <= parts, "{len} {parts}");
+                assert_eq!(p.is_empty(), len == 0);
+                let mut next = 0;
+                for r in &p {
+                    assert_eq!(r.start, next);
+                    assert!(r.len() >= 64 || p.len() == 1, "{len} {parts}: {r:?}");
+                    next = r.end;
+                }
+                assert_eq!(next, len);
+                let (lo, hi) = (
+                    p.iter().map(|r| r.len()).min(),
+                    p.iter().map(|r| r.len()).max(),
+                );
+                if let (Some(lo), Some(hi)) = (lo, hi) {
+                    assert!(hi - lo <= 1, "{len} {parts}");
+                }
+            }
+        }
     }
 
     #[test]

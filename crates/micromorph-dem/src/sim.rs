@@ -380,6 +380,10 @@ pub struct Simulation {
     ext_touched: Vec<bool>,
     adjacency_start: Vec<u32>,
     adjacency: Vec<u32>,
+    /// The pairs that cross between the narrow phase's blocks of grains, for the thread count
+    /// they were found for (`pair_ranges::crossing_pairs`); `None` until a step needs them,
+    /// and again whenever the pair list changes.
+    crossing: Option<(usize, Vec<u32>)>,
     records: Vec<ContactRecord>,
     record_contacts: bool,
     body_forces: Vec<DVec3>,
@@ -485,6 +489,7 @@ impl Simulation {
             ext_touched: vec![false; n],
             adjacency_start: vec![0; n + 1],
             adjacency: Vec::new(),
+            crossing: None,
             records: Vec::new(),
             record_contacts: true,
             body_forces: Vec::new(),
@@ -847,6 +852,7 @@ impl Simulation {
         }
         self.adjacency_start = count;
         self.adjacency = adj;
+        self.crossing = None;
     }
 
     /// Advances one step (DESIGN §2). On an instability (an overlap beyond the watchdog limit
@@ -1262,28 +1268,47 @@ impl Simulation {
             scratch.pair_records.resize(pairs.len(), None);
         }
         // First the crossing pairs, each solved in place (history, record, result at its pair
-        // index), spread over the threads.
-        let spans = pair_ranges::crossing_spans(&ranges, pairs, threads);
-        if !spans.is_empty() {
+        // index), in equal pieces of the list of them, spread over the threads.
+        if self.crossing.as_ref().is_none_or(|(t, _)| *t != threads) {
+            self.crossing = Some((threads, pair_ranges::crossing_pairs(&ranges, pairs)));
+        }
+        let crossing = self.crossing.as_ref().map_or(&[][..], |(_, c)| &c[..]);
+        let pieces = pair_ranges::pieces(crossing.len(), threads);
+        if !pieces.is_empty() {
             scratch.results.resize(pairs.len(), PairResult::default());
-            let pair_spans = || spans.iter().map(|(_, span)| span.clone());
-            let hist = pair_ranges::split_spans(&mut self.pair_hist, pair_spans());
-            let res = pair_ranges::split_spans(&mut scratch.results, pair_spans());
-            let mut recs =
-                pair_ranges::split_spans_if(record, &mut scratch.pair_records, pair_spans());
-            spans
+            // Each piece's pairs lie in one span of the pair list, from its first to its last.
+            let spans = || {
+                pieces.iter().map(|k| {
+                    let list = &crossing[k.clone()];
+                    list[0] as usize..list[list.len() - 1] as usize + 1
+                })
+            };
+            let hist = pair_ranges::split_spans(&mut self.pair_hist, spans());
+            let res = pair_ranges::split_spans(&mut scratch.results, spans());
+            let mut recs = pair_ranges::split_spans_if(record, &mut scratch.pair_records, spans());
+            pieces
                 .par_iter()
+                .zip(spans().collect::<Vec<_>>())
                 .zip(hist)
                 .zip(res)
                 .zip(recs.par_iter_mut())
                 .with_max_len(1)
-                .for_each(|((((t, span), hist), res), recs)| {
-                    let range = &ranges[*t];
-                    for (k, p) in span.clone().enumerate() {
-                        if range.crosses(pairs[p]) {
-                            let rec = recs.as_deref_mut().map(|r| &mut r[k]);
-                            res[k] = solve(&pairs[p], &mut hist[k], rec);
+                .for_each(|((((piece, span), hist), res), recs)| {
+                    let list = &crossing[piece.clone()];
+                    for (q, &p) in list.iter().enumerate() {
+                        // Both grains of a crossing pair are far from the last pair's: ask for
+                        // them and the pair's history some pairs ahead (see the main loop).
+                        if let Some(&ahead) = list.get(q + PREFETCH_AHEAD) {
+                            let (i, j) = pairs[ahead as usize];
+                            prefetch(&shapes[i as usize]);
+                            prefetch(&shapes[j as usize]);
+                            prefetch(&motions[i as usize]);
+                            prefetch(&motions[j as usize]);
+                            prefetch(&hist[ahead as usize - span.start]);
                         }
+                        let (p, k) = (p as usize, p as usize - span.start);
+                        let rec = recs.as_deref_mut().map(|r| &mut r[k]);
+                        res[k] = solve(&pairs[p], &mut hist[k], rec);
                     }
                 });
         }

@@ -118,6 +118,31 @@ fn deposition_is_bitwise_identical_for_any_thread_count() {
 }
 
 #[test]
+fn a_run_that_changes_its_thread_count_between_steps_keeps_the_bits() {
+    // The engine keeps the pairs that cross between its blocks of grains for the thread count
+    // it found them for; a run stepped on pools of changing sizes must find them again each
+    // time the count changes, and agree to the bit with the same run on one thread.
+    let make = || {
+        let mut sim = bed(600, 0.05, config(2e-6, 5e7, 0.3, 0.0), 23);
+        throw(&mut sim, 3);
+        sim
+    };
+    let mut one = make();
+    on_threads(1, || run(&mut one, 400));
+    let mut mixed = make();
+    for (k, threads) in [2, 2, 3, 1, 5, 2].into_iter().cycle().take(400).enumerate() {
+        on_threads(threads, || mixed.step())
+            .unwrap_or_else(|e| panic!("step {k} on {threads} threads: {e}"));
+    }
+    assert!(grain_pairs(&one) > 10, "too few grain pairs in contact");
+    assert!(
+        mixed.checkpoint_bytes() == one.checkpoint_bytes(),
+        "a run on changing thread counts differs from the run on one thread"
+    );
+    assert!(mixed.contacts() == one.contacts());
+}
+
+#[test]
 fn a_sphere_bed_takes_its_own_pair_loop_to_the_same_bits() {
     // From its second step on, a bed of exact spheres takes the step whose pair loop skips the
     // per-pair shape tests. Touching the grains before every step (`grains_mut` drops what the
