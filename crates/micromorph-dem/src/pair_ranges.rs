@@ -34,9 +34,48 @@ impl PairRange {
 /// equal numbers of pairs, each starting where the first grain changes. Together the ranges
 /// cover `0..n` and every pair, in order.
 pub(crate) fn split(pairs: &[(u32, u32)], n: usize, parts: usize) -> Vec<PairRange> {
+    let parts = parts.max(1);
+    split_near(pairs, n, (1..parts).map(|t| t * pairs.len() / parts))
+}
+
+/// [`split`] with the work of each task balanced instead of its pairs, and the crossing pairs
+/// of the split ([`crossing_pairs`]). A task skips its crossing pairs, which the shared pass
+/// before it solves, so a range with `c` of them is given about `c` more pairs: every task
+/// then solves about `(pairs − crossing) / parts` of its own.
+pub(crate) fn balanced_split(
+    pairs: &[(u32, u32)],
+    n: usize,
+    parts: usize,
+) -> (Vec<PairRange>, Vec<u32>) {
+    let even = split(pairs, n, parts);
+    let crossing = crossing_pairs(&even, pairs);
+    if crossing.is_empty() {
+        return (even, crossing);
+    }
+    // The crossing pairs of each range of the even split: an estimate of those of the new one
+    // (moving a cut by a few grains changes them little).
+    let mut before = vec![0usize; even.len() + 1];
+    for (t, r) in even.iter().enumerate() {
+        let inside = crossing.partition_point(|&p| (p as usize) < r.pairs.end);
+        before[t + 1] = inside;
+    }
+    let own = pairs.len() - crossing.len();
+    let count = even.len();
+    let balanced = split_near(pairs, n, (1..count).map(|t| t * own / count + before[t]));
+    let crossing = crossing_pairs(&balanced, pairs);
+    (balanced, crossing)
+}
+
+/// The ranges that start at the first grains of the pairs at the ascending indices `cuts`
+/// (cuts past the end, or within the last range's first grain, are dropped).
+fn split_near(
+    pairs: &[(u32, u32)],
+    n: usize,
+    cuts: impl IntoIterator<Item = usize>,
+) -> Vec<PairRange> {
     let mut bounds = vec![0usize];
-    for t in 1..parts.max(1) {
-        let Some(&(g, _)) = pairs.get(t * pairs.len() / parts) else {
+    for cut in cuts {
+        let Some(&(g, _)) = pairs.get(cut) else {
             break;
         };
         let g = g as usize;
@@ -187,6 +226,51 @@ mod tests {
                 pairs: 0..0
             }]
         );
+    }
+
+    /// A chain whose grains each pair with the next 12: the balanced split covers everything
+    /// like the even one, and leaves its tasks' own pairs (those they solve, crossing pairs
+    /// excluded) closer to equal, within one grain's degree.
+    #[test]
+    fn the_balanced_split_evens_the_pairs_each_task_solves() {
+        let n = 400u32;
+        let pairs: Vec<(u32, u32)> = (0..n)
+            .flat_map(|i| (i + 1..(i + 13).min(n)).map(move |j| (i, j)))
+            .collect();
+        let own = |ranges: &[PairRange]| -> Vec<usize> {
+            ranges
+                .iter()
+                .map(|r| r.pairs.clone().filter(|&p| !r.crosses(pairs[p])).count())
+                .collect()
+        };
+        for parts in [2, 3, 5] {
+            let (ranges, crossing) = balanced_split(&pairs, n as usize, parts);
+            assert_eq!(ranges.len(), parts);
+            assert_eq!(ranges[0].pairs.start, 0);
+            assert_eq!(ranges.last().unwrap().pairs.end, pairs.len());
+            for w in ranges.windows(2) {
+                assert_eq!(w[0].grains.end, w[1].grains.start);
+                assert_eq!(w[0].pairs.end, w[1].pairs.start);
+            }
+            assert_eq!(crossing, crossing_pairs(&ranges, &pairs));
+            let spread = |v: Vec<usize>| v.iter().max().unwrap() - v.iter().min().unwrap();
+            let (even, balanced) = (
+                spread(own(&split(&pairs, n as usize, parts))),
+                spread(own(&ranges)),
+            );
+            assert!(
+                balanced <= 12,
+                "{parts} parts: own pairs spread by {balanced}"
+            );
+            assert!(
+                even > 2 * balanced,
+                "{parts} parts: {even} against {balanced}"
+            );
+        }
+        // One part: nothing crosses, the split is the even one.
+        let (one, crossing) = balanced_split(&pairs, n as usize, 1);
+        assert_eq!(one, split(&pairs, n as usize, 1));
+        assert!(crossing.is_empty());
     }
 
     /// The pieces cover the items once, in order, balanced to one item, none shorter than 64

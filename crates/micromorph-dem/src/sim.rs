@@ -209,6 +209,17 @@ struct GrainTotals {
     worst: (f64, usize),
 }
 
+/// How the narrow phase splits the pair list between its tasks (`pair_ranges`), kept from
+/// step to step: it depends only on the pair list, the number of grains and the thread count.
+#[derive(Clone, Debug)]
+struct NarrowSplit {
+    threads: usize,
+    grains: usize,
+    ranges: Vec<PairRange>,
+    /// The indices of the pairs that cross from a block to a later one, ascending.
+    crossing: Vec<u32>,
+}
+
 /// What [`prepare`] found.
 #[derive(Clone, Copy, Debug)]
 struct Prepared {
@@ -380,10 +391,10 @@ pub struct Simulation {
     ext_touched: Vec<bool>,
     adjacency_start: Vec<u32>,
     adjacency: Vec<u32>,
-    /// The pairs that cross between the narrow phase's blocks of grains, for the thread count
-    /// they were found for (`pair_ranges::crossing_pairs`); `None` until a step needs them,
-    /// and again whenever the pair list changes.
-    crossing: Option<(usize, Vec<u32>)>,
+    /// The narrow phase's split of the pair list for a thread count and number of grains, and
+    /// the pairs that cross between its blocks (`pair_ranges::balanced_split`); `None` until a
+    /// step needs them, and again whenever the pair list changes.
+    split: Option<NarrowSplit>,
     records: Vec<ContactRecord>,
     record_contacts: bool,
     body_forces: Vec<DVec3>,
@@ -489,7 +500,7 @@ impl Simulation {
             ext_touched: vec![false; n],
             adjacency_start: vec![0; n + 1],
             adjacency: Vec::new(),
-            crossing: None,
+            split: None,
             records: Vec::new(),
             record_contacts: true,
             body_forces: Vec::new(),
@@ -852,7 +863,7 @@ impl Simulation {
         }
         self.adjacency_start = count;
         self.adjacency = adj;
-        self.crossing = None;
+        self.split = None;
     }
 
     /// Advances one step (DESIGN §2). On an instability (an overlap beyond the watchdog limit
@@ -1262,17 +1273,28 @@ impl Simulation {
         // (about 2.5 grains) timed best of 4, 8, 16 and 24 on the settled 10k ellipsoids.
         const PREFETCH_AHEAD: usize = 16;
         let threads = rayon::current_num_threads();
-        let ranges = pair_ranges::split(pairs, n, threads);
+        if self
+            .split
+            .as_ref()
+            .is_none_or(|s| (s.threads, s.grains) != (threads, n))
+        {
+            let (ranges, crossing) = pair_ranges::balanced_split(pairs, n, threads);
+            self.split = Some(NarrowSplit {
+                threads,
+                grains: n,
+                ranges,
+                crossing,
+            });
+        }
+        let NarrowSplit {
+            ranges, crossing, ..
+        } = self.split.as_ref().expect("just set");
         if record {
             scratch.pair_records.clear();
             scratch.pair_records.resize(pairs.len(), None);
         }
         // First the crossing pairs, each solved in place (history, record, result at its pair
         // index), in equal pieces of the list of them, spread over the threads.
-        if self.crossing.as_ref().is_none_or(|(t, _)| *t != threads) {
-            self.crossing = Some((threads, pair_ranges::crossing_pairs(&ranges, pairs)));
-        }
-        let crossing = self.crossing.as_ref().map_or(&[][..], |(_, c)| &c[..]);
         let pieces = pair_ranges::pieces(crossing.len(), threads);
         if !pieces.is_empty() {
             scratch.results.resize(pairs.len(), PairResult::default());
