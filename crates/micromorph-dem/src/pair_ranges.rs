@@ -8,7 +8,9 @@
 //! their stored result. In every grain's own pair order (its CSR adjacency), the pairs coming
 //! in from earlier blocks come first and its pairs going out to later blocks come last, so
 //! each grain's load is summed in the same order for any split: the same bits for any thread
-//! count.
+//! count. The split balances the pairs each task solves itself (its crossing pairs excluded),
+//! and the list of crossing pairs it returns is what the shared pass walks; the engine keeps
+//! both until the pair list changes.
 
 use std::ops::Range;
 

@@ -1216,7 +1216,12 @@ impl Simulation {
                 };
                 return r;
             }
-            let params = &grain_params[grains.material[i] * nm + grains.material[j]];
+            // (A bed of one material, the common case, reads neither grain's material.)
+            let params = if nm == 1 {
+                &grain_params[0]
+            } else {
+                &grain_params[grains.material[i] * nm + grains.material[j]]
+            };
             let rel = RelativeMotion::new(
                 geom.point,
                 geom.normal,
@@ -1378,6 +1383,7 @@ impl Simulation {
                     if let Some(&(_, ahead)) = pairs.get(p + PREFETCH_AHEAD) {
                         prefetch(&shapes[ahead as usize]);
                         prefetch(&motions[ahead as usize]);
+                        prefetch(&masses[ahead as usize]);
                         // And its load, which the pair's force is added to (the task's slice:
                         // a partner in a later block has none here).
                         if let Some(load) =
