@@ -4,9 +4,12 @@
 //! Layout: magic `MMCHKPT\0`, format version (u32), hash of the engine configuration (u64),
 //! step, time, RNG state, grains (id, semi-axes, material, full rigid-body state including the
 //! last acceleration and torque), walls, kinematic bodies, the Verlet list (pairs, reference
-//! positions, build count), every contact history, the energy ledger and solver statistics,
-//! then FNV-1a-64 of all preceding bytes. A truncated or corrupted file, one from another format
-//! version, or one written under another configuration is refused with a message saying which.
+//! positions, each grain's bounding radius at the build, build count), every contact history,
+//! the energy ledger and solver statistics, then FNV-1a-64 of all preceding bytes. Version 1
+//! files (no bounding radii; written before 2026-12-20) are still read, taking the grains'
+//! radii as the build's, which is what their writers did. A truncated or corrupted file, one
+//! from another format version, or one written under another configuration is refused with a
+//! message saying which.
 
 use glam::{DQuat, DVec3};
 use micromorph_broadphase::VerletList;
@@ -19,8 +22,8 @@ use crate::{
 };
 
 const MAGIC: &[u8; 8] = b"MMCHKPT\0";
-/// Format version written by this build.
-pub const FORMAT_VERSION: u32 = 1;
+/// Format version written by this build (it also reads version 1).
+pub const FORMAT_VERSION: u32 = 2;
 
 /// FNV-1a, 64 bit.
 pub fn fnv1a(bytes: &[u8]) -> u64 {
@@ -126,9 +129,15 @@ impl R<'_> {
 impl Simulation {
     /// The checkpoint bytes of the current state.
     pub fn checkpoint_bytes(&self) -> Vec<u8> {
+        self.checkpoint_bytes_of_version(FORMAT_VERSION)
+    }
+
+    /// The bytes in format `version` (1 leaves out the bounding radii; tests write it to check
+    /// that old files are still read).
+    fn checkpoint_bytes_of_version(&self, version: u32) -> Vec<u8> {
         let mut w = W(Vec::new());
         w.0.extend_from_slice(MAGIC);
-        w.u32(FORMAT_VERSION);
+        w.u32(version);
         w.u64(config_hash(&self.config));
         w.u64(self.step);
         w.f64(self.time);
@@ -176,6 +185,13 @@ impl Simulation {
         for x in self.verlet.reference_positions() {
             w.v3(*x);
         }
+        // A grain grown since the build (through `grains_mut`) forces the next one: the radii
+        // the list was built for say whether it did, so the resumed run builds when the
+        // original would.
+        if version >= 2 {
+            w.u64(self.built_radii.len() as u64);
+            self.built_radii.iter().for_each(|&r| w.f64(r));
+        }
         w.u64(self.pair_hist.len() as u64);
         self.pair_hist.iter().for_each(|h| w.hist(h));
         w.u64(self.ext_hist.len() as u64);
@@ -218,9 +234,9 @@ impl Simulation {
         }
         let mut r = R { b: body, at: 8 };
         let version = r.u32()?;
-        if version != FORMAT_VERSION {
+        if !(1..=FORMAT_VERSION).contains(&version) {
             return Err(DemError::Checkpoint(format!(
-                "format version {version}; this build reads version {FORMAT_VERSION}"
+                "format version {version}; this build reads versions 1 to {FORMAT_VERSION}"
             )));
         }
         let hash = r.u64()?;
@@ -297,6 +313,16 @@ impl Simulation {
         for _ in 0..nr {
             reference.push(r.v3()?);
         }
+        let built_radii = if version >= 2 {
+            let nr = r.count("bounding radius")?;
+            let mut radii = Vec::with_capacity(nr);
+            for _ in 0..nr {
+                radii.push(r.f64()?);
+            }
+            Some(radii)
+        } else {
+            None
+        };
         let nh = r.count("history")?;
         let mut pair_hist = Vec::with_capacity(nh);
         for _ in 0..nh {
@@ -330,6 +356,7 @@ impl Simulation {
             VerletList::restore(skin, pairs, reference, builds),
             pair_hist,
             ext_hist,
+            built_radii,
         )?;
         sim.energy = EnergyLedger::from_array(e);
         sim.stats = crate::SolverStats {
@@ -347,5 +374,77 @@ impl Simulation {
         let bytes = std::fs::read(path)
             .map_err(|e| DemError::Checkpoint(format!("cannot read {}: {e}", path.display())))?;
         Self::from_checkpoint(config, &bytes)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+    use crate::{BedSpec, Gradation, lattice_bed, open_box};
+    use micromorph_contact::{Law, Material};
+    use micromorph_geometry::SolverOptions;
+
+    fn config() -> EngineConfig {
+        EngineConfig {
+            dt: 2e-6,
+            gravity: DVec3::new(0.0, 0.0, -9.81),
+            law: Law::HertzMindlin,
+            materials: vec![Material::new(5e7, 0.25, 2650.0).unwrap()],
+            friction: 0.5,
+            wall_friction: 0.5,
+            pair_friction: vec![],
+            damping_ratio: 0.3,
+            background_damping: 0.0,
+            skin: 2e-4,
+            solver: SolverOptions::default(),
+            max_overlap_ratio: 0.3,
+            reorder_every: 0,
+        }
+    }
+
+    /// A version-1 file (no bounding radii) of a run whose grains never grew resumes exactly as
+    /// the current format does: the grains' radii are the ones its list was built for.
+    #[test]
+    fn a_version_1_checkpoint_still_resumes_to_the_same_bits() {
+        let side = 0.02;
+        let spec = BedSpec {
+            count: 60,
+            min: DVec3::ZERO,
+            max: DVec3::new(side, side, 1.0),
+            gradation: Gradation {
+                semi_axis: vec![2.0e-3, 1.5e-3],
+                fraction: vec![0.5, 0.5],
+                ratio_b: 0.8,
+                ratio_c: 0.6,
+            },
+            material: 0,
+            density: 2650.0,
+            jitter: 0.5,
+        };
+        let grains = lattice_bed(&spec, &mut Rng::new(3)).unwrap();
+        let walls = open_box(DVec3::ZERO, DVec3::new(side, side, 1.0), 0).unwrap();
+        let mut a = Simulation::new(config(), grains, walls, vec![], 3).unwrap();
+        // Thrown at each other and at the walls, so that contacts cross the resume.
+        let mut rng = Rng::new(5);
+        for b in &mut a.grains_mut().body {
+            b.velocity = DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), -1.0);
+        }
+        for _ in 0..4000 {
+            a.step().unwrap();
+        }
+        let (v1, v2) = (a.checkpoint_bytes_of_version(1), a.checkpoint_bytes());
+        assert_eq!(u32::from_le_bytes(v1[8..12].try_into().unwrap()), 1);
+        assert_eq!(v2.len() - v1.len(), 8 * (1 + 60), "one count and 60 radii");
+        let mut from_v1 = Simulation::from_checkpoint(config(), &v1).unwrap();
+        let mut from_v2 = Simulation::from_checkpoint(config(), &v2).unwrap();
+        for _ in 0..1000 {
+            a.step().unwrap();
+            from_v1.step().unwrap();
+            from_v2.step().unwrap();
+        }
+        assert!(!a.contacts().is_empty(), "no contacts across the resume");
+        assert!(from_v1.checkpoint_bytes() == a.checkpoint_bytes());
+        assert!(from_v2.checkpoint_bytes() == a.checkpoint_bytes());
     }
 }

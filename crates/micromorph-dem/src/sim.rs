@@ -381,7 +381,7 @@ pub struct Simulation {
     pub(crate) verlet: VerletList,
     /// Each grain's bounding radius at the last Verlet build (m): a grain grown since (through
     /// [`Simulation::grains_mut`]) may reach pairs the list does not hold, so it forces a build.
-    built_radii: Vec<f64>,
+    pub(crate) built_radii: Vec<f64>,
     pub(crate) pair_hist: Vec<ContactHistory>,
     /// Wall then body histories, `walls.len() + bodies.len()` per grain.
     pub(crate) ext_hist: Vec<ContactHistory>,
@@ -1646,22 +1646,35 @@ impl Simulation {
         Ok(())
     }
 
-    /// Installs a saved Verlet list and histories (checkpoint restore); rebuilds the adjacency.
+    /// Installs a saved Verlet list, the grains' bounding radii it was built for (m; `None`:
+    /// the grains' own, as a version-1 checkpoint implies) and the histories (checkpoint
+    /// restore); rebuilds the adjacency.
     pub(crate) fn restore_contacts(
         &mut self,
         verlet: VerletList,
         pair_hist: Vec<ContactHistory>,
         ext_hist: Vec<ContactHistory>,
+        built_radii: Option<Vec<f64>>,
     ) -> Result<(), DemError> {
         if pair_hist.len() != verlet.pairs().len() || ext_hist.len() != self.ext_hist.len() {
             return Err(DemError::Checkpoint(
                 "contact histories do not match the pair list".into(),
             ));
         }
+        let n = self.grains.len();
+        // (None were kept when no list had been built yet.)
+        if let Some(radii) = &built_radii
+            && !radii.is_empty()
+            && radii.len() != n
+        {
+            return Err(DemError::Checkpoint(format!(
+                "{} bounding radii of the pair list for {n} grains",
+                radii.len()
+            )));
+        }
         self.forget_prepared();
         self.verlet = verlet;
-        // The saved list was built for these semi-axes (they change only between steps).
-        self.built_radii = self.bounding_radii();
+        self.built_radii = built_radii.unwrap_or_else(|| self.bounding_radii());
         self.pair_hist = pair_hist;
         self.ext_hist = ext_hist;
         let chunk = (self.walls.len() + self.bodies.len()).max(1);

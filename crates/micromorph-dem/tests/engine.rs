@@ -624,12 +624,17 @@ fn two_grains_three_skins_apart() -> Simulation {
         );
         grains.push(id, axes, 0, body);
     }
-    let mut cfg = config(1e-6, 1e8, 0.0, 0.0);
-    cfg.gravity = DVec3::ZERO;
-    let mut sim = Simulation::new(cfg, grains, vec![], vec![], 1).unwrap();
+    let mut sim = Simulation::new(two_grains_config(), grains, vec![], vec![], 1).unwrap();
     run(&mut sim, 3);
     assert!(sim.contacts().is_empty());
     sim
+}
+
+/// The engine settings of [`two_grains_three_skins_apart`]: no gravity, no damping.
+fn two_grains_config() -> EngineConfig {
+    let mut cfg = config(1e-6, 1e8, 0.0, 0.0);
+    cfg.gravity = DVec3::ZERO;
+    cfg
 }
 
 /// The next step finds the one contact of depth `overlap` (m) between the two grains of
@@ -670,6 +675,23 @@ fn a_grain_grown_through_grains_mut_gets_its_new_pairs() {
     let overlap = 1e-6;
     sim.grains_mut().semi_axes[1].x += 6e-4 + overlap;
     assert_tips_overlap(&mut sim, overlap);
+}
+
+#[test]
+fn a_grain_grown_before_a_checkpoint_gets_its_new_pairs_after_the_resume() {
+    // The same growth, checkpointed before the next step: the checkpoint keeps the radii the
+    // pair list was built for, so the resumed run also sees that the grain outgrew its list,
+    // builds a new one and finds the contact, and then goes on like the original to the bit.
+    let mut sim = two_grains_three_skins_apart();
+    let overlap = 1e-6;
+    sim.grains_mut().semi_axes[1].x += 6e-4 + overlap;
+    let bytes = sim.checkpoint_bytes();
+    let mut resumed = Simulation::from_checkpoint(two_grains_config(), &bytes).unwrap();
+    assert_tips_overlap(&mut resumed, overlap);
+    assert_tips_overlap(&mut sim, overlap);
+    run(&mut sim, 20);
+    run(&mut resumed, 20);
+    assert!(resumed.checkpoint_bytes() == sim.checkpoint_bytes());
 }
 
 #[test]
