@@ -382,25 +382,9 @@ mod tests {
     use super::*;
     use crate::rng::Rng;
     use crate::{BedSpec, Gradation, lattice_bed, open_box};
-    use micromorph_contact::{Law, Material};
-    use micromorph_geometry::SolverOptions;
 
     fn config() -> EngineConfig {
-        EngineConfig {
-            dt: 2e-6,
-            gravity: DVec3::new(0.0, 0.0, -9.81),
-            law: Law::HertzMindlin,
-            materials: vec![Material::new(5e7, 0.25, 2650.0).unwrap()],
-            friction: 0.5,
-            wall_friction: 0.5,
-            pair_friction: vec![],
-            damping_ratio: 0.3,
-            background_damping: 0.0,
-            skin: 2e-4,
-            solver: SolverOptions::default(),
-            max_overlap_ratio: 0.3,
-            reorder_every: 0,
-        }
+        crate::config::test_config(2e-6, 5e7)
     }
 
     /// A version-1 file (no bounding radii) of a run whose grains never grew resumes exactly as

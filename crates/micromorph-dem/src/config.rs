@@ -151,3 +151,24 @@ impl EngineConfig {
         Ok(())
     }
 }
+
+/// Quartz-like settings for the crate's unit tests: step `dt` (s), Young's modulus `young`
+/// (Pa), Poisson 0.25, 2650 kg/m³, μ = 0.5, damping ratio 0.3, skin 0.2 mm.
+#[cfg(test)]
+pub(crate) fn test_config(dt: f64, young: f64) -> EngineConfig {
+    EngineConfig {
+        dt,
+        gravity: DVec3::new(0.0, 0.0, -9.81),
+        law: Law::HertzMindlin,
+        materials: vec![Material::new(young, 0.25, 2650.0).expect("a valid material")],
+        friction: 0.5,
+        wall_friction: 0.5,
+        pair_friction: vec![],
+        damping_ratio: 0.3,
+        background_damping: 0.0,
+        skin: 2e-4,
+        solver: SolverOptions::default(),
+        max_overlap_ratio: 0.3,
+        reorder_every: 0,
+    }
+}

@@ -1726,8 +1726,6 @@ impl Simulation {
 mod tests {
     use super::*;
     use glam::DQuat;
-    use micromorph_contact::{Law, Material};
-    use micromorph_geometry::SolverOptions;
     use micromorph_integrator::BodyFlags;
 
     /// The step of a bed of spheres is taken only when every grain is an exact sphere: one
@@ -1735,21 +1733,7 @@ mod tests {
     /// agree to the bit on spheres).
     #[test]
     fn only_a_bed_of_exact_spheres_steps_as_spheres() {
-        let config = EngineConfig {
-            dt: 1e-6,
-            gravity: DVec3::new(0.0, 0.0, -9.81),
-            law: Law::HertzMindlin,
-            materials: vec![Material::new(1e8, 0.25, 2650.0).unwrap()],
-            friction: 0.5,
-            wall_friction: 0.5,
-            pair_friction: vec![],
-            damping_ratio: 0.3,
-            background_damping: 0.0,
-            skin: 2e-4,
-            solver: SolverOptions::default(),
-            max_overlap_ratio: 0.3,
-            reorder_every: 0,
-        };
+        let config = crate::config::test_config(1e-6, 1e8);
         let r = 1e-3;
         for (last, spheres) in [
             (DVec3::splat(r), true),
