@@ -656,6 +656,14 @@ fn assert_tips_overlap(sim: &mut Simulation, overlap: f64) {
     assert!(sim.grains().body[1].velocity.x > 0.0, "no push apart");
 }
 
+/// Grows grain 1 of [`two_grains_three_skins_apart`] in place along its major axis by the
+/// 0.6 mm gap and 1 µm, through `grains_mut`; returns that overlap (m).
+fn grow_into_contact(sim: &mut Simulation) -> f64 {
+    let overlap = 1e-6;
+    sim.grains_mut().semi_axes[1].x += 6e-4 + overlap;
+    overlap
+}
+
 #[test]
 fn a_change_through_grains_mut_is_seen_by_the_next_step() {
     // Each step prepares the next one's shapes and motions while it integrates; a grain moved
@@ -672,8 +680,7 @@ fn a_grain_grown_through_grains_mut_gets_its_new_pairs() {
     // list, built for the old bounding radius, holds no pair for it, and the displacement
     // check sees no motion. The grown radius must force a new list.
     let mut sim = two_grains_three_skins_apart();
-    let overlap = 1e-6;
-    sim.grains_mut().semi_axes[1].x += 6e-4 + overlap;
+    let overlap = grow_into_contact(&mut sim);
     assert_tips_overlap(&mut sim, overlap);
 }
 
@@ -683,8 +690,7 @@ fn a_grain_grown_before_a_checkpoint_gets_its_new_pairs_after_the_resume() {
     // pair list was built for, so the resumed run also sees that the grain outgrew its list,
     // builds a new one and finds the contact, and then goes on like the original to the bit.
     let mut sim = two_grains_three_skins_apart();
-    let overlap = 1e-6;
-    sim.grains_mut().semi_axes[1].x += 6e-4 + overlap;
+    let overlap = grow_into_contact(&mut sim);
     let bytes = sim.checkpoint_bytes();
     let mut resumed = Simulation::from_checkpoint(two_grains_config(), &bytes).unwrap();
     assert_tips_overlap(&mut resumed, overlap);
