@@ -55,6 +55,7 @@ mod prefetch;
 pub mod rng;
 mod sim;
 mod timing;
+mod wall_neighbours;
 pub mod vtk;
 
 pub use bed::{

@@ -21,6 +21,7 @@ use crate::pair_ranges::{self, PairRange};
 use crate::prefetch::prefetch;
 use crate::rng::Rng;
 use crate::timing::{Lap, PhaseTimes};
+use crate::wall_neighbours::{self, WallNeighbours};
 
 /// Most kinematic bodies a scene may have (their forces are reduced in fixed-size arrays).
 pub const MAX_KINEMATIC: usize = 4;
@@ -345,6 +346,9 @@ struct Scratch {
     /// held each body, for the time step it was done at (`None` once anything it read may
     /// have changed).
     next: Option<(f64, Prepared)>,
+    /// The grains the wall and body pass visits between its full passes (`None`: the next
+    /// pass is a full one).
+    near_walls: Option<WallNeighbours>,
 }
 
 impl Scratch {
@@ -531,6 +535,7 @@ impl Simulation {
     /// may have changed).
     fn forget_prepared(&mut self) {
         self.scratch.next = None;
+        self.scratch.near_walls = None;
     }
 
     /// Refuses a start with overlaps beyond the watchdog limit (they would explode at once).
@@ -990,12 +995,15 @@ impl Simulation {
         scratch.body_force.resize(n * nb, DVec3::ZERO);
         // The sums of one grain's walls and kinematic bodies. `touched` says whether a wall or
         // body slot of the grain held a contact before the step, and is updated for the next.
+        // Also whether the grain is within the margin of `wall_neighbours` of some wall or body.
+        let margin = wall_neighbours::MARGIN_IN_SKINS * skin;
         let wall_and_body_load = |g: usize,
                                   touched: &mut bool,
                                   hist: &mut [ContactHistory],
                                   recs: &mut [Option<ContactRecord>],
                                   body_force: &mut [DVec3]| {
             let mut s = GrainSums::default();
+            let mut near = false;
             if !bodies.is_empty() {
                 body_force.fill(DVec3::ZERO);
             }
@@ -1031,16 +1039,20 @@ impl Simulation {
                 s.elastic += r.elastic_energy;
                 s.dissipated += r.dissipated;
                 s.depth_ratio = s.depth_ratio.max(geom.depth / shape.min_semi_axis());
-                *slot = record.then_some(ContactRecord {
-                    grain: g as u32,
-                    partner,
-                    point: geom.point,
-                    point_grain: geom.point1,
-                    point_partner: geom.point2,
-                    normal: geom.normal,
-                    force: f,
-                    depth: geom.depth,
-                });
+                // (Only recorded steps touch the records: another step would pull a slot's cache
+                // line in for nothing.)
+                if record {
+                    *slot = Some(ContactRecord {
+                        grain: g as u32,
+                        partner,
+                        point: geom.point,
+                        point_grain: geom.point1,
+                        point_partner: geom.point2,
+                        normal: geom.normal,
+                        force: f,
+                        depth: geom.depth,
+                    });
+                }
                 Some(r.force)
             };
             let was_touched = *touched;
@@ -1048,6 +1060,7 @@ impl Simulation {
             for (w, wall) in walls.iter().enumerate() {
                 // Cheap cull: a centre farther than the bounding radius cannot touch.
                 let height = (shape.center() - wall.plane.point()).dot(wall.plane.normal());
+                near |= height <= shape.bounding_radius() + margin;
                 if height > shape.bounding_radius() {
                     if was_touched {
                         reset(&mut hist[w]);
@@ -1074,7 +1087,9 @@ impl Simulation {
             for (b, body) in bodies.iter().enumerate() {
                 let h = &mut hist[walls.len() + b];
                 let reach = shape.bounding_radius() + body_shapes[b].bounding_radius() + skin;
-                if shape.center().distance_squared(body.position) > reach * reach {
+                let distance_squared = shape.center().distance_squared(body.position);
+                near |= distance_squared <= (reach + margin) * (reach + margin);
+                if distance_squared > reach * reach {
                     if was_touched {
                         reset(h);
                     }
@@ -1103,18 +1118,21 @@ impl Simulation {
                 now_touched |= holds_contact(&hist[walls.len() + b]);
             }
             *touched = now_touched;
-            s
+            (s, near)
         };
         // Grains in fixed chunks: each chunk sums its grains' wall and body contacts in index
         // order (energies, body forces, the deepest overlap): they start the grains' loads,
         // which the pairs add to below. The chunks are combined in order below: the same bits
-        // for any thread count.
+        // for any thread count. A full pass visits every grain and lists those near a wall or
+        // body; with `only`, a pass visits just the listed grains and zeroes the others' loads
+        // (nothing else of theirs would change: the same bits).
         let grain_pass = |loads: &mut [GrainLoad],
                           touched: &mut [bool],
                           hist: &mut [ContactHistory],
                           recs: &mut [Option<ContactRecord>],
-                          forces: &mut [DVec3]|
-         -> Vec<GrainTotals> {
+                          forces: &mut [DVec3],
+                          only: Option<&WallNeighbours>|
+         -> Vec<(GrainTotals, Vec<u32>)> {
             loads
                 .par_chunks_mut(GRAIN_CHUNK)
                 .zip(touched.par_chunks_mut(GRAIN_CHUNK))
@@ -1124,17 +1142,29 @@ impl Simulation {
                 .enumerate()
                 .map(|(c, ((((loads, touched), hist), recs), forces))| {
                     let mut t = GrainTotals::default();
-                    for (k, load) in loads.iter_mut().enumerate() {
-                        let g = c * GRAIN_CHUNK + k;
+                    let mut near_list = Vec::new();
+                    let c0 = c * GRAIN_CHUNK;
+                    let visit: Box<dyn Iterator<Item = usize>> = match only {
+                        Some(near) => {
+                            loads.fill(GrainLoad::default());
+                            Box::new(near.chunk(c).iter().map(|&g| g as usize - c0))
+                        }
+                        None => Box::new(0..loads.len()),
+                    };
+                    for k in visit {
+                        let g = c0 + k;
                         let body_force = &mut forces[k * nb..][..nb];
-                        let s = wall_and_body_load(
+                        let (s, near) = wall_and_body_load(
                             g,
                             &mut touched[k],
                             &mut hist[k * chunk..][..chunk],
                             &mut recs[k * chunk..][..chunk],
                             body_force,
                         );
-                        *load = s.load;
+                        if near && only.is_none() {
+                            near_list.push(g as u32);
+                        }
+                        loads[k] = s.load;
                         t.elastic += s.elastic;
                         t.dissipated += s.dissipated;
                         t.power += s.power;
@@ -1148,18 +1178,32 @@ impl Simulation {
                             t.worst = (s.depth_ratio, g);
                         }
                     }
-                    t
+                    (t, near_list)
                 })
                 .collect()
         };
         scratch.loads.resize(n, GrainLoad::default());
-        let totals = grain_pass(
+        // A recorded step writes every grain's record slots, so it is a full pass too.
+        let near_walls = scratch
+            .near_walls
+            .take()
+            .filter(|near| !rebuild && !record && near.covers(n, skin, walls, bodies));
+        let passed = grain_pass(
             &mut scratch.loads,
             &mut self.ext_touched,
             &mut self.ext_hist,
             &mut scratch.ext_records,
             &mut scratch.body_force,
+            near_walls.as_ref(),
         );
+        let mut totals = Vec::with_capacity(passed.len());
+        let mut lists = Vec::with_capacity(passed.len());
+        for (t, list) in passed {
+            totals.push(t);
+            lists.push(list);
+        }
+        scratch.near_walls =
+            near_walls.or_else(|| Some(WallNeighbours::new(lists, n, skin, walls, bodies)));
         times.grains += clock.lap();
 
         // 4. Narrow phase over candidate pairs, each with its own history slot.

@@ -4,7 +4,8 @@
 use glam::{DQuat, DVec3};
 use micromorph_contact::Material;
 use micromorph_dem::{
-    BedSpec, DemError, EngineConfig, Gradation, Grains, Simulation, Wall, check_time_step,
+    BedSpec, DemError, EngineConfig, Gradation, Grains, KinematicBody, Simulation, Wall,
+    check_time_step,
     lattice_bed, open_box, rng::Rng,
 };
 use micromorph_geometry::{Ellipsoid, Plane};
@@ -231,6 +232,114 @@ fn contact_records_change_nothing_but_the_records() {
     run(&mut a, 1);
     run(&mut b, 1);
     assert_eq!(a.contacts(), b.contacts());
+}
+
+/// Steps `sim` `steps` times in two copies: one records its contacts, which makes each step's
+/// wall and body pass visit every grain; the other does not, so its passes between pair-list
+/// builds visit only the grains listed near a wall or body. Both must agree to the bit.
+/// `before` changes both copies alike before each step (`before(sim, step)`). Returns the
+/// wall and body contacts of the recording copy, summed over its steps.
+fn assert_sparse_wall_passes_agree(
+    sim: Simulation,
+    steps: usize,
+    mut before: impl FnMut(&mut Simulation, usize),
+) -> usize {
+    let mut full = sim.clone();
+    full.set_record_contacts(true);
+    let mut sparse = sim;
+    sparse.set_record_contacts(false);
+    let mut external = 0;
+    for k in 0..steps {
+        before(&mut full, k);
+        before(&mut sparse, k);
+        full.step().unwrap();
+        sparse.step().unwrap();
+        external += full
+            .contacts()
+            .iter()
+            .filter(|c| !matches!(c.partner, micromorph_dem::Partner::Grain(_)))
+            .count();
+    }
+    assert!(
+        full.checkpoint_bytes() == sparse.checkpoint_bytes(),
+        "the wall pass over the listed grains differs from the full one"
+    );
+    external
+}
+
+#[test]
+fn the_wall_pass_over_the_grains_near_walls_keeps_the_bits() {
+    // Grains thrown at 2 m/s arrive at the walls between pair-list builds from up to the
+    // margin away: a grain left off the list would miss its wall contact.
+    let mut sim = bed(300, 0.04, config(2e-6, 5e7, 0.3, 0.0), 12);
+    throw(&mut sim, 13);
+    let wall_contacts = assert_sparse_wall_passes_agree(sim, 4000, |_, _| {});
+    assert!(
+        wall_contacts > 20_000,
+        "only {wall_contacts} wall contacts over the steps"
+    );
+}
+
+#[test]
+fn a_kinematic_body_moving_through_a_resting_bed_keeps_the_bits() {
+    // Without gravity the lattice rests and the pair list is never rebuilt: only the body's
+    // own motion (1 m/s, skin/2 every 50 steps) can renew the list of grains near it.
+    let mut cfg = config(2e-6, 5e7, 0.3, 0.0);
+    cfg.gravity = DVec3::ZERO;
+    let mut sim = bed(300, 0.04, cfg, 14);
+    let top = sim
+        .grains()
+        .body
+        .iter()
+        .map(|b| b.position.z)
+        .fold(0.0, f64::max);
+    sim.add_body(KinematicBody {
+        semi_axes: DVec3::new(4e-3, 4e-3, 8e-3),
+        position: DVec3::new(0.02, 0.02, top + 12e-3),
+        orientation: DQuat::IDENTITY,
+        velocity: DVec3::new(0.0, 0.0, -1.0),
+        material: 0,
+    })
+    .unwrap();
+    let body_contacts = assert_sparse_wall_passes_agree(sim, 12_000, |_, _| {});
+    assert!(
+        body_contacts > 1000,
+        "only {body_contacts} body contacts over the steps"
+    );
+}
+
+#[test]
+fn a_wall_moved_between_steps_is_seen_by_the_next_step() {
+    // One sphere at rest, 1 mm (five skins) above the floor: no wall pass lists it. Raised
+    // between steps to 1 µm into the sphere, the floor must push it up on the next step.
+    let mut cfg = config(1e-6, 1e8, 0.0, 0.0);
+    cfg.gravity = DVec3::ZERO;
+    let r = 1e-3;
+    let e = Ellipsoid::sphere(DVec3::new(0.0, 0.0, r + 1e-3), r).unwrap();
+    let mut grains = Grains::default();
+    let body = RigidBody::new(
+        e.center(),
+        e.orientation(),
+        e.mass(2650.0),
+        e.principal_inertia(2650.0),
+        BodyFlags::default(),
+    );
+    grains.push(0, DVec3::splat(r), 0, body);
+    let floor = Wall {
+        plane: Plane::new(DVec3::ZERO, DVec3::Z).unwrap(),
+        material: 0,
+    };
+    let mut sim = Simulation::new(cfg, grains, vec![floor], vec![], 1).unwrap();
+    sim.set_record_contacts(false);
+    run(&mut sim, 5);
+    assert_eq!(sim.grains().body[0].velocity, DVec3::ZERO);
+    sim.walls[0].plane = Plane::new(DVec3::new(0.0, 0.0, 1e-3 + 1e-6), DVec3::Z).unwrap();
+    run(&mut sim, 1);
+    assert!(
+        sim.grains().body[0].velocity.z > 0.0,
+        "the raised floor did not push: {:?}",
+        sim.grains().body[0].velocity
+    );
 }
 
 #[test]
