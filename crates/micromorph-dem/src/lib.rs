@@ -55,8 +55,8 @@ mod prefetch;
 pub mod rng;
 mod sim;
 mod timing;
-mod wall_neighbours;
 pub mod vtk;
+mod wall_neighbours;
 
 pub use bed::{
     BedSpec, Gradation, SettleReport, lattice_bed, open_box, settle, settle_observed,

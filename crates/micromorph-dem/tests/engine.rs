@@ -5,8 +5,7 @@ use glam::{DQuat, DVec3};
 use micromorph_contact::Material;
 use micromorph_dem::{
     BedSpec, DemError, EngineConfig, Gradation, Grains, KinematicBody, Simulation, Wall,
-    check_time_step,
-    lattice_bed, open_box, rng::Rng,
+    check_time_step, lattice_bed, open_box, rng::Rng,
 };
 use micromorph_geometry::{Ellipsoid, Plane};
 use micromorph_integrator::{BodyFlags, RigidBody};
