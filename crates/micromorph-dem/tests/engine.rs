@@ -79,6 +79,17 @@ fn run(sim: &mut Simulation, steps: usize) {
     }
 }
 
+/// A quartz grain (2650 kg/m³) of shape `e`, at rest, rotating and under gravity.
+fn quartz_at_rest(e: &Ellipsoid) -> RigidBody {
+    RigidBody::new(
+        e.center(),
+        e.orientation(),
+        e.mass(2650.0),
+        e.principal_inertia(2650.0),
+        BodyFlags::default(),
+    )
+}
+
 #[test]
 fn deposition_is_bitwise_identical_for_any_thread_count() {
     // With reordering by cell at every rebuild, so the permutation is covered too. The grains
@@ -236,21 +247,14 @@ fn contact_records_change_nothing_but_the_records() {
 /// Steps `sim` `steps` times in two copies: one records its contacts, which makes each step's
 /// wall and body pass visit every grain; the other does not, so its passes between pair-list
 /// builds visit only the grains listed near a wall or body. Both must agree to the bit.
-/// `before` changes both copies alike before each step (`before(sim, step)`). Returns the
-/// wall and body contacts of the recording copy, summed over its steps.
-fn assert_sparse_wall_passes_agree(
-    sim: Simulation,
-    steps: usize,
-    mut before: impl FnMut(&mut Simulation, usize),
-) -> usize {
+/// Returns the wall and body contacts of the recording copy, summed over its steps.
+fn assert_sparse_wall_passes_agree(sim: Simulation, steps: usize) -> usize {
     let mut full = sim.clone();
     full.set_record_contacts(true);
     let mut sparse = sim;
     sparse.set_record_contacts(false);
     let mut external = 0;
-    for k in 0..steps {
-        before(&mut full, k);
-        before(&mut sparse, k);
+    for _ in 0..steps {
         full.step().unwrap();
         sparse.step().unwrap();
         external += full
@@ -272,7 +276,7 @@ fn the_wall_pass_over_the_grains_near_walls_keeps_the_bits() {
     // margin away: a grain left off the list would miss its wall contact.
     let mut sim = bed(300, 0.04, config(2e-6, 5e7, 0.3, 0.0), 12);
     throw(&mut sim, 13);
-    let wall_contacts = assert_sparse_wall_passes_agree(sim, 4000, |_, _| {});
+    let wall_contacts = assert_sparse_wall_passes_agree(sim, 4000);
     assert!(
         wall_contacts > 20_000,
         "only {wall_contacts} wall contacts over the steps"
@@ -300,7 +304,7 @@ fn a_kinematic_body_moving_through_a_resting_bed_keeps_the_bits() {
         material: 0,
     })
     .unwrap();
-    let body_contacts = assert_sparse_wall_passes_agree(sim, 12_000, |_, _| {});
+    let body_contacts = assert_sparse_wall_passes_agree(sim, 12_000);
     assert!(
         body_contacts > 1000,
         "only {body_contacts} body contacts over the steps"
@@ -316,14 +320,7 @@ fn a_wall_moved_between_steps_is_seen_by_the_next_step() {
     let r = 1e-3;
     let e = Ellipsoid::sphere(DVec3::new(0.0, 0.0, r + 1e-3), r).unwrap();
     let mut grains = Grains::default();
-    let body = RigidBody::new(
-        e.center(),
-        e.orientation(),
-        e.mass(2650.0),
-        e.principal_inertia(2650.0),
-        BodyFlags::default(),
-    );
-    grains.push(0, DVec3::splat(r), 0, body);
+    grains.push(0, DVec3::splat(r), 0, quartz_at_rest(&e));
     let floor = Wall {
         plane: Plane::new(DVec3::ZERO, DVec3::Z).unwrap(),
         material: 0,
@@ -384,18 +381,7 @@ fn single_grain(height: f64, zeta: f64, q: DQuat) -> Simulation {
     let axes = DVec3::new(2e-3, 1.6e-3, 1.2e-3);
     let e = Ellipsoid::new(DVec3::new(0.0, 0.0, height), q, axes).unwrap();
     let mut grains = Grains::default();
-    grains.push(
-        0,
-        axes,
-        0,
-        RigidBody::new(
-            e.center(),
-            e.orientation(),
-            e.mass(2650.0),
-            e.principal_inertia(2650.0),
-            BodyFlags::default(),
-        ),
-    );
+    grains.push(0, axes, 0, quartz_at_rest(&e));
     let floor = Wall {
         plane: Plane::new(DVec3::ZERO, DVec3::Z).unwrap(),
         material: 0,
@@ -722,15 +708,7 @@ fn two_grains_three_skins_apart() -> Simulation {
     let mut grains = Grains::default();
     for (id, x) in [(0, 0.0), (1, 4e-3 + 6e-4)] {
         let e = Ellipsoid::new(DVec3::new(x, 0.0, 0.0), DQuat::IDENTITY, axes).unwrap();
-        let flags = BodyFlags::default();
-        let body = RigidBody::new(
-            e.center(),
-            e.orientation(),
-            e.mass(2650.0),
-            e.principal_inertia(2650.0),
-            flags,
-        );
-        grains.push(id, axes, 0, body);
+        grains.push(id, axes, 0, quartz_at_rest(&e));
     }
     let mut sim = Simulation::new(two_grains_config(), grains, vec![], vec![], 1).unwrap();
     run(&mut sim, 3);
