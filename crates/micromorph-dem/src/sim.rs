@@ -1144,14 +1144,12 @@ impl Simulation {
                     let mut t = GrainTotals::default();
                     let mut near_list = Vec::new();
                     let c0 = c * GRAIN_CHUNK;
-                    let visit: Box<dyn Iterator<Item = usize>> = match only {
-                        Some(near) => {
-                            loads.fill(GrainLoad::default());
-                            Box::new(near.chunk(c).iter().map(|&g| g as usize - c0))
-                        }
-                        None => Box::new(0..loads.len()),
-                    };
-                    for k in visit {
+                    let listed = only.map(|near| near.chunk(c));
+                    if listed.is_some() {
+                        loads.fill(GrainLoad::default());
+                    }
+                    for v in 0..listed.map_or(loads.len(), <[u32]>::len) {
+                        let k = listed.map_or(v, |l| l[v] as usize - c0);
                         let g = c0 + k;
                         let body_force = &mut forces[k * nb..][..nb];
                         let (s, near) = wall_and_body_load(
@@ -1188,20 +1186,16 @@ impl Simulation {
             .near_walls
             .take()
             .filter(|near| !rebuild && !record && near.covers(n, skin, walls, bodies));
-        let passed = grain_pass(
+        let (totals, lists): (Vec<GrainTotals>, Vec<Vec<u32>>) = grain_pass(
             &mut scratch.loads,
             &mut self.ext_touched,
             &mut self.ext_hist,
             &mut scratch.ext_records,
             &mut scratch.body_force,
             near_walls.as_ref(),
-        );
-        let mut totals = Vec::with_capacity(passed.len());
-        let mut lists = Vec::with_capacity(passed.len());
-        for (t, list) in passed {
-            totals.push(t);
-            lists.push(list);
-        }
+        )
+        .into_iter()
+        .unzip();
         scratch.near_walls =
             near_walls.or_else(|| Some(WallNeighbours::new(lists, n, skin, walls, bodies)));
         times.grains += clock.lap();
