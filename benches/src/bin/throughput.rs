@@ -274,11 +274,16 @@ fn timed(sim: &mut Simulation, warmup: usize, steps: usize, all_records: bool) -
         .iter()
         .filter(|c| matches!(c.partner, micromorph_dem::Partner::Grain(_)))
         .count();
-    let (phases, shares, narrow_ns) = phase_fields(
+    let (mut phases, shares, narrow_ns) = phase_fields(
         times0,
         sim.phase_times(),
         solves,
         (contacts * steps).max(1) as f64,
+    );
+    // The candidate pairs the next step skips as too far apart to touch yet.
+    phases += &format!(
+        " sleeping_pairs_per_particle={:.2}",
+        sim.sleeping_pairs() as f64 / n as f64
     );
     Timed {
         rate: (n * steps) as f64 / secs,

@@ -23,6 +23,9 @@ pub enum Law {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ContactHistory {
     /// Stored tangential spring displacement (m, world frame, in the tangent plane of `normal`).
+    /// Read only in contact (`normal` ≠ 0): a new contact starts with an unloaded spring, and
+    /// out of contact a DEM engine may keep its own data here (micromorph's: how long the pair
+    /// can be skipped).
     pub tangential: DVec3,
     /// The contact normal of the last evaluation (from body 1 to 2); zero for a new contact.
     /// It transports `tangential` and warm-starts the geometry solve.
@@ -188,9 +191,12 @@ pub fn torque_about(x: DVec3, centre: DVec3, force: DVec3) -> DVec3 {
 /// rigid rotations, so `|ξ|` and hence `|Fₜ|` are unchanged when the pair turns as a whole.
 #[inline]
 fn transport(history: &ContactHistory, n: DVec3, twist: f64) -> DVec3 {
-    let mut xi = history.tangential;
     let old = history.normal;
-    if old != DVec3::ZERO && xi != DVec3::ZERO {
+    if old == DVec3::ZERO {
+        return DVec3::ZERO; // a new contact
+    }
+    let mut xi = history.tangential;
+    if xi != DVec3::ZERO {
         // Rodrigues without trigonometry: R ξ = ξ c + k × ξ + k (k·ξ)/(1 + c), k = old × n.
         let c = old.dot(n);
         if c > -0.999_999 {

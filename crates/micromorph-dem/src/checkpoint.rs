@@ -4,10 +4,12 @@
 //! Layout: magic `MMCHKPT\0`, format version (u32), hash of the engine configuration (u64),
 //! step, time, RNG state, grains (id, semi-axes, material, full rigid-body state including the
 //! last acceleration and torque), walls, kinematic bodies, the Verlet list (pairs, reference
-//! positions, each grain's bounding radius at the build, build count), every contact history,
+//! positions, each grain's bounding radius at the build, build count), the pairs' travel (the
+//! drift account their sleeps are measured against, `pair_sleep`), every contact history,
 //! the energy ledger and solver statistics, then FNV-1a-64 of all preceding bytes. Version 1
 //! files (no bounding radii; written before 2026-12-20) are still read, taking the grains'
-//! radii as the build's, which is what their writers did. A truncated or corrupted file, one
+//! radii as the build's, which is what their writers did; versions 1 and 2 (no travel) resume
+//! with every pair awake, to the same forces. A truncated or corrupted file, one
 //! from another format version, or one written under another configuration is refused with a
 //! message saying which.
 
@@ -22,8 +24,8 @@ use crate::{
 };
 
 const MAGIC: &[u8; 8] = b"MMCHKPT\0";
-/// Format version written by this build (it also reads version 1).
-pub const FORMAT_VERSION: u32 = 2;
+/// Format version written by this build (it also reads versions 1 and 2).
+pub const FORMAT_VERSION: u32 = 3;
 
 /// FNV-1a, 64 bit.
 pub fn fnv1a(bytes: &[u8]) -> u64 {
@@ -192,6 +194,10 @@ impl Simulation {
             w.u64(self.built_radii.len() as u64);
             self.built_radii.iter().for_each(|&r| w.f64(r));
         }
+        // The pairs' drift account: the sleeping pairs wake when the original's do.
+        if version >= 3 {
+            w.f64(self.travel_at_next_step());
+        }
         w.u64(self.pair_hist.len() as u64);
         self.pair_hist.iter().for_each(|h| w.hist(h));
         w.u64(self.ext_hist.len() as u64);
@@ -323,10 +329,21 @@ impl Simulation {
         } else {
             None
         };
+        // (Older writers put no pair to sleep: their histories hold no sleep.)
+        let travel = if version >= 3 { r.f64()? } else { 0.0 };
+        if !(travel.is_finite() && travel >= 0.0) {
+            return Err(DemError::Checkpoint(format!(
+                "corrupt: pair travel {travel} m (must be finite and ≥ 0)"
+            )));
+        }
         let nh = r.count("history")?;
         let mut pair_hist = Vec::with_capacity(nh);
         for _ in 0..nh {
             pair_hist.push(r.hist()?);
+        }
+        if version < 3 {
+            // Without the travel a sleep cannot be measured against: every pair is awake.
+            crate::pair_sleep::wake_all(&mut pair_hist);
         }
         let ne = r.count("history")?;
         let mut ext_hist = Vec::with_capacity(ne);
@@ -357,6 +374,7 @@ impl Simulation {
             pair_hist,
             ext_hist,
             built_radii,
+            travel,
         )?;
         sim.energy = EnergyLedger::from_array(e);
         sim.stats = crate::SolverStats {
@@ -387,10 +405,13 @@ mod tests {
         crate::config::test_config(2e-6, 5e7)
     }
 
-    /// A version-1 file (no bounding radii) of a run whose grains never grew resumes exactly as
-    /// the current format does: the grains' radii are the ones its list was built for.
+    /// A version-1 file (no bounding radii) of a run whose grains never grew resumes to the
+    /// same grains as the current format: the grains' radii are the ones its list was built
+    /// for. Versions 1 and 2 have no pair travel, so they resume with every pair awake: the
+    /// same forces and grains, other solver statistics; the current format resumes to the
+    /// same checkpoint.
     #[test]
-    fn a_version_1_checkpoint_still_resumes_to_the_same_bits() {
+    fn a_version_1_or_2_checkpoint_still_resumes_to_the_same_grains() {
         let side = 0.02;
         let spec = BedSpec {
             count: 60,
@@ -417,18 +438,33 @@ mod tests {
         for _ in 0..4000 {
             a.step().unwrap();
         }
-        let (v1, v2) = (a.checkpoint_bytes_of_version(1), a.checkpoint_bytes());
+        assert!(
+            a.sleeping_pairs() > 0,
+            "no sleeping pair crosses the resume"
+        );
+        let (v1, v2, v3) = (
+            a.checkpoint_bytes_of_version(1),
+            a.checkpoint_bytes_of_version(2),
+            a.checkpoint_bytes(),
+        );
         assert_eq!(u32::from_le_bytes(v1[8..12].try_into().unwrap()), 1);
         assert_eq!(v2.len() - v1.len(), 8 * (1 + 60), "one count and 60 radii");
-        let mut from_v1 = Simulation::from_checkpoint(config(), &v1).unwrap();
-        let mut from_v2 = Simulation::from_checkpoint(config(), &v2).unwrap();
+        assert_eq!(v3.len() - v2.len(), 8, "the travel");
+        let mut resumed: Vec<Simulation> = [&v1, &v2, &v3]
+            .iter()
+            .map(|b| Simulation::from_checkpoint(config(), b).unwrap())
+            .collect();
+        assert_eq!(resumed[0].sleeping_pairs(), 0);
+        assert_eq!(resumed[1].sleeping_pairs(), 0);
         for _ in 0..1000 {
             a.step().unwrap();
-            from_v1.step().unwrap();
-            from_v2.step().unwrap();
+            resumed.iter_mut().for_each(|s| s.step().unwrap());
         }
         assert!(!a.contacts().is_empty(), "no contacts across the resume");
-        assert!(from_v1.checkpoint_bytes() == a.checkpoint_bytes());
-        assert!(from_v2.checkpoint_bytes() == a.checkpoint_bytes());
+        for s in &resumed[..2] {
+            assert_eq!(s.grains(), a.grains());
+            assert_eq!(s.energy, a.energy);
+        }
+        assert!(resumed[2].checkpoint_bytes() == a.checkpoint_bytes());
     }
 }

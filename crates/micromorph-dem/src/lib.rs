@@ -9,10 +9,11 @@
 //!    skin/2, histories carried across by a sorted merge;
 //! 3. in parallel over grains: walls and kinematic bodies, which start each grain's load;
 //! 4. narrow phase over candidate pairs, one block of grains and their pairs per thread:
-//!    common-normal geometry warm-started from the stored normal, then the contact law (each
-//!    pair owns its history slot), each force added to both grains' loads as it is solved, in
-//!    each grain's own pair order whatever the split — no atomics, no per-thread buffers, so
-//!    results are **bitwise identical for any number of threads**;
+//!    pairs out of contact that cannot have closed their last gap are skipped (pair sleep),
+//!    the others get common-normal geometry warm-started from the stored normal, then the
+//!    contact law (each pair owns its history slot), each force added to both grains' loads
+//!    as it is solved, in each grain's own pair order whatever the split — no atomics, no
+//!    per-thread buffers, so results are **bitwise identical for any number of threads**;
 //! 5. a watchdog (overlap / minor semi-axis, non-finite state) that stops the run with a
 //!    diagnosis before anything moves;
 //! 6. leapfrog integration with background damping; energies and solver statistics.
@@ -51,6 +52,7 @@ mod config;
 mod energy;
 mod guard;
 mod pair_ranges;
+mod pair_sleep;
 mod prefetch;
 pub mod rng;
 mod sim;

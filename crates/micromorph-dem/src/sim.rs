@@ -7,17 +7,18 @@ use micromorph_contact::{
     torque_about,
 };
 use micromorph_geometry::{
-    ContactStatus, Ellipsoid, bounding_spheres_apart, ellipsoid_ellipsoid,
-    ellipsoid_ellipsoid_without_tensors, ellipsoid_plane, separated_along,
-    sphere_pair_without_tensors,
+    ContactStatus, Ellipsoid, bounding_sphere_gap, bounding_spheres_apart, ellipsoid_ellipsoid,
+    ellipsoid_ellipsoid_without_tensors, ellipsoid_plane, rigid_drift_squared, separated_along,
+    separation_along, sphere_pair_without_tensors,
 };
 use micromorph_integrator::{InverseInertia, RigidBody};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use crate::config::{DemError, EngineConfig, KinematicBody, Wall};
 use crate::energy::{EnergyLedger, SolverStats};
 use crate::pair_ranges::{self, PairRange};
+use crate::pair_sleep;
 use crate::prefetch::prefetch;
 use crate::rng::Rng;
 use crate::timing::{Lap, PhaseTimes};
@@ -221,6 +222,12 @@ struct NarrowSplit {
     crossing: Vec<u32>,
 }
 
+/// What one chunk of the integration pass found: its sums (kinetic, rotational, damping and
+/// gravitational energy terms, then the two unbalanced-force terms), whether some grain cannot
+/// be a shape, whether some grain moved beyond the skin, and the largest square of the grains'
+/// rigid support drifts (`micromorph_geometry::rigid_drift_squared`).
+type IntegratedChunk = ([f64; 6], bool, bool, f64);
+
 /// What [`prepare`] found.
 #[derive(Clone, Copy, Debug)]
 struct Prepared {
@@ -233,6 +240,9 @@ struct Prepared {
     /// decide it, and they change only between steps, so [`prepare`] finds it and the
     /// integration passes it on.
     spheres: bool,
+    /// A bound on the support drift of every grain from the shapes before (m,
+    /// `Ellipsoid::support_drift`); `None` when there were none to compare with.
+    drift: Option<f64>,
 }
 
 /// One parallel pass over the bodies that writes everything the pair and grain loops read of
@@ -252,6 +262,10 @@ fn prepare(
     let stale = verlet.stale(n) || built_radii.len() != n;
     let moved = AtomicBool::new(false);
     let not_sphere = AtomicBool::new(false);
+    // The largest parts of the drifts, as the bits of non-negative f64s (ordered like the
+    // numbers).
+    let (rigid2, grow) = (AtomicU64::new(0), AtomicU64::new(0));
+    let known = scratch.shapes.len() == n;
     let reference = verlet.reference_positions();
     scratch.resize_prepared(n);
     grains
@@ -263,6 +277,7 @@ fn prepare(
         .zip(scratch.masses.par_iter_mut())
         .enumerate()
         .for_each(|(k, ((((b, a), shape), motion), mass))| {
+            let old = *shape;
             let (bad, far) = prepare_grain(
                 b,
                 &b.inverse_inertia(),
@@ -272,6 +287,11 @@ fn prepare(
                 dt,
                 (&mut *shape, motion, mass),
             );
+            if known {
+                let d = old.support_drift_parts(shape);
+                rigid2.fetch_max(d.0.to_bits(), Ordering::Relaxed);
+                grow.fetch_max(d.1.to_bits(), Ordering::Relaxed);
+            }
             if bad {
                 invalid.store(true, Ordering::Relaxed);
             }
@@ -288,6 +308,10 @@ fn prepare(
         invalid: invalid.load(Ordering::Relaxed),
         rebuild: stale || moved.load(Ordering::Relaxed),
         spheres: !not_sphere.load(Ordering::Relaxed),
+        drift: known.then(|| {
+            let max = |x: &AtomicU64| f64::from_bits(x.load(Ordering::Relaxed));
+            max(&rigid2).sqrt() + max(&grow)
+        }),
     }
 }
 
@@ -387,6 +411,14 @@ pub struct Simulation {
     /// [`Simulation::grains_mut`]) may reach pairs the list does not hold, so it forces a build.
     pub(crate) built_radii: Vec<f64>,
     pub(crate) pair_hist: Vec<ContactHistory>,
+    /// How far any supporting plane of any pair may have moved since the run began (m): twice
+    /// the largest support drift of a grain, summed over the steps and over changes between
+    /// them. A pair found a gap `g` apart may be skipped until this has grown by `g/2`
+    /// (`pair_sleep`).
+    pub(crate) travel: f64,
+    /// Some pair may be asleep. A bed of spheres steps without sleep and without counting
+    /// `travel`: its first step wakes every pair.
+    pub(crate) pairs_may_sleep: bool,
     /// Wall then body histories, `walls.len() + bodies.len()` per grain.
     pub(crate) ext_hist: Vec<ContactHistory>,
     /// Per grain: some wall or body slot of `ext_hist` holds a contact. A grain without one
@@ -500,6 +532,8 @@ impl Simulation {
             stats: SolverStats::default(),
             rng: Rng::new(seed),
             pair_hist: Vec::new(),
+            travel: 0.0,
+            pairs_may_sleep: false,
             ext_hist: vec![ContactHistory::default(); n * ext.max(1)],
             ext_touched: vec![false; n],
             adjacency_start: vec![0; n + 1],
@@ -536,6 +570,53 @@ impl Simulation {
     fn forget_prepared(&mut self) {
         self.scratch.next = None;
         self.scratch.near_walls = None;
+    }
+
+    /// Adds twice the largest support drift of a grain (m) since the shapes before to
+    /// `travel`; with none to compare with (`None`), every sleeping pair wakes.
+    fn account_drift(&mut self, drift: Option<f64>) {
+        match drift {
+            Some(d) => self.travel += 2.0 * d,
+            None => pair_sleep::wake_all(&mut self.pair_hist),
+        }
+    }
+
+    /// The travel (m) the next step starts from: `travel`, plus what its [`prepare`] will add
+    /// for grains changed since the last step (through `grains_mut`), so that a checkpoint
+    /// written in between resumes to the same sleeps. (A bed now of exact spheres adds
+    /// nothing: its step keeps no sleep.)
+    pub(crate) fn travel_at_next_step(&self) -> f64 {
+        let shapes = &self.scratch.shapes;
+        if self.scratch.next.is_some() || shapes.len() != self.grains.len() {
+            return self.travel;
+        }
+        let g = &self.grains;
+        let (drift, spheres) = g
+            .body
+            .iter()
+            .zip(&g.semi_axes)
+            .zip(shapes)
+            .map(|((b, a), old)| {
+                let new = Ellipsoid::new(b.position, b.orientation, *a)
+                    .unwrap_or_else(|_| placeholder_shape());
+                (old.support_drift(&new), new.is_sphere())
+            })
+            .fold((0.0, true), |(d, s), (x, y)| (f64::max(d, x), s && y));
+        if spheres {
+            self.travel
+        } else {
+            self.travel + 2.0 * drift
+        }
+    }
+
+    /// How many candidate pairs are skipped by the next step because they cannot touch yet
+    /// (their last rejection found them too far apart; see docs/engine.md).
+    pub fn sleeping_pairs(&self) -> usize {
+        let travel = self.travel;
+        self.pair_hist
+            .iter()
+            .filter(|h| pair_sleep::asleep(h, travel))
+            .count()
     }
 
     /// Refuses a start with overlaps beyond the watchdog limit (they would explode at once).
@@ -708,7 +789,18 @@ impl Simulation {
     /// deterministic) and permutes every per-grain array and the pair list with its histories to
     /// match. Ids do not change.
     pub fn reorder_by_cell(&mut self) {
+        let mut scratch = std::mem::take(&mut self.scratch);
+        self.reorder_by_cell_with(&mut scratch);
+        self.scratch = scratch;
+    }
+
+    /// [`Simulation::reorder_by_cell`] with the step's buffers (taken out of `self` during a
+    /// step): the shapes of the last step are permuted too, so the next [`prepare`] measures
+    /// the grains' drift from their own shapes.
+    fn reorder_by_cell_with(&mut self, scratch: &mut Scratch) {
         self.forget_prepared();
+        scratch.next = None;
+        scratch.near_walls = None;
         let n = self.grains.len();
         if n < 2 {
             return;
@@ -748,6 +840,9 @@ impl Simulation {
         for (new, &old) in perm.iter().enumerate() {
             inv[old] = new as u32;
         }
+        if scratch.shapes.len() == n {
+            scratch.shapes = perm.iter().map(|&k| scratch.shapes[k]).collect();
+        }
         let g = &self.grains;
         self.grains = Grains {
             id: perm.iter().map(|&k| g.id[k]).collect(),
@@ -779,9 +874,16 @@ impl Simulation {
             .map(|(&(i, j), h)| {
                 let (a, b) = (inv[i as usize], inv[j as usize]);
                 let pair = if a < b { (a, b) } else { (b, a) };
-                // Swapping the pair's order flips its frame: body 1 ↔ body 2.
+                // Swapping the pair's order flips its frame: body 1 ↔ body 2 (out of contact
+                // the tangential slot holds the pair's sleep, which does not change).
                 let h = if a < b {
                     *h
+                } else if h.normal == DVec3::ZERO {
+                    // Out of contact: the separating direction turns round.
+                    ContactHistory {
+                        point: -h.point,
+                        ..*h
+                    }
                 } else {
                     ContactHistory {
                         tangential: -h.tangential,
@@ -915,6 +1017,17 @@ impl Simulation {
             Some((at, p)) if at == dt && scratch.shapes.len() == n => p,
             _ => prepare(&self.grains, &self.verlet, &self.built_radii, scratch, dt),
         };
+        // A bed of exact spheres keeps no sleep, in either instance of the step (the same bits):
+        // its rejection is one bounding-sphere test, cheaper than a sleep; timed 6 % slower with
+        // sleep on the peer's 20k spheres. It does not count the drift either, so no pair may
+        // sleep across its steps. (Only semi-axes decide it, and a reorder keeps them.)
+        let sleeps = !SPHERES && !prepared.spheres;
+        if sleeps {
+            self.account_drift(prepared.drift);
+        } else if self.pairs_may_sleep {
+            pair_sleep::wake_all(&mut self.pair_hist);
+        }
+        self.pairs_may_sleep = sleeps;
         // A grain that cannot be a shape (a non-finite pose) stops the step before anything
         // else reads it or reorders it, and the lowest such index is reported, as a serial
         // scan would.
@@ -943,8 +1056,11 @@ impl Simulation {
                 .builds()
                 .is_multiple_of(self.config.reorder_every)
         {
-            self.reorder_by_cell();
+            self.reorder_by_cell_with(scratch);
             prepared = prepare(&self.grains, &self.verlet, &self.built_radii, scratch, dt);
+            if sleeps {
+                self.account_drift(prepared.drift);
+            }
         }
         let rebuild = prepared.rebuild;
         // (The grains' shapes are what they were when `step` looked: a reorder permutes them.)
@@ -1205,6 +1321,7 @@ impl Simulation {
             .map(|k| self.pair_parameters(k / nm, k % nm, cfg.friction))
             .collect();
         let pairs = self.verlet.pairs();
+        let travel = self.travel;
         // One pair's solve; on a recorded step its contact record goes to `rec` (written in
         // place: returned with the result it would be copied once more per pair).
         let solve = |&(i, j): &(u32, u32),
@@ -1218,22 +1335,39 @@ impl Simulation {
             // gives the answer the solve would.
             // (A pair of spheres never keeps a direction: their closed form is exact, and all its
             // misses reset the slot.)
+            // Off a bed of spheres, a pair so rejected sleeps for a while (`pair_sleep`): it is
+            // skipped with the same result, reading nothing of its grains.
             if h.normal == DVec3::ZERO {
+                if sleeps && pair_sleep::asleep(h, travel) {
+                    return PairResult {
+                        status: Some((pair_sleep::status(h), 0)),
+                        ..Default::default()
+                    };
+                }
                 let (e1, e2) = (&shapes[i], &shapes[j]);
-                if bounding_spheres_apart(e1, e2)
+                let by_spheres = bounding_spheres_apart(e1, e2);
+                if by_spheres
                     || (!spheres && h.point != DVec3::ZERO && separated_along(e1, e2, h.point))
                 {
-                    // Nothing to forget: out of contact the slot holds at most that direction.
+                    // Nothing to forget: out of contact the slot holds at most that direction
+                    // and a sleep.
                     let status = if spheres || (e1.is_sphere() && e2.is_sphere()) {
                         ContactStatus::ClosedForm
                     } else {
                         ContactStatus::Separated
                     };
-                    let r = PairResult {
+                    if sleeps {
+                        let gap = if by_spheres {
+                            bounding_sphere_gap(e1, e2)
+                        } else {
+                            separation_along(e1, e2, h.point)
+                        };
+                        pair_sleep::put_to_sleep(h, travel, gap, status);
+                    }
+                    return PairResult {
                         status: Some((status, 0)),
                         ..Default::default()
                     };
-                    return r;
                 }
             }
             let geom = if spheres {
@@ -1587,7 +1721,7 @@ impl Simulation {
         let reference = verlet.reference_positions();
         let (shapes, motions) = (&mut scratch.shapes, &mut scratch.motions);
         let masses = &mut scratch.masses;
-        let parts: Vec<([f64; 6], bool, bool)> = self
+        let parts: Vec<IntegratedChunk> = self
             .grains
             .body
             .par_chunks_mut(GRAIN_CHUNK)
@@ -1600,7 +1734,7 @@ impl Simulation {
             .map(
                 |(c, (((((bodies, loads), axes), shapes), motions), masses))| {
                     let mut a = [0.0; 6];
-                    let (mut invalid, mut moved) = (false, false);
+                    let (mut invalid, mut moved, mut drift) = (false, false, 0.0f64);
                     for (k, (b, s)) in bodies.iter_mut().zip(loads).enumerate() {
                         // The unbalanced-force terms (N): |contact forces + weight| and the sum
                         // of the contact forces' magnitudes.
@@ -1615,6 +1749,8 @@ impl Simulation {
                             b.start_half_step(s.force, s.torque, gravity, dt);
                         }
                         let (v0, l0) = (b.velocity, b.angular_momentum_world);
+                        // (A bed of spheres counts no drift.)
+                        let pose = sleeps.then_some((b.position, b.orientation));
                         b.step_with_factors(s.force, s.torque, gravity, dt, factors);
                         // Full-step velocity at n = mean of the half steps around it.
                         let v = 0.5 * (v0 + b.velocity);
@@ -1644,8 +1780,16 @@ impl Simulation {
                         );
                         invalid |= bad;
                         moved |= far;
+                        // The step's drift, from the body's pose (the semi-axes stay): the
+                        // shape it overwrote was made from the pose before the step.
+                        if let Some(pose) = pose {
+                            let a = axes[k];
+                            let turning = (a.x != a.y || a.y != a.z).then(|| a.max_element());
+                            let to = (b.position, b.orientation);
+                            drift = drift.max(rigid_drift_squared(pose, to, turning));
+                        }
                     }
-                    (a, invalid, moved)
+                    (a, invalid, moved, drift)
                 },
             )
             .collect();
@@ -1655,8 +1799,14 @@ impl Simulation {
                 invalid: parts.iter().any(|p| p.1),
                 rebuild: stale || parts.iter().any(|p| p.2),
                 spheres: all_spheres,
+                // Counted here, so a checkpoint between steps holds it.
+                drift: Some(0.0),
             },
         ));
+        let rigid2 = parts.iter().map(|p| p.3).fold(0.0, f64::max);
+        if sleeps {
+            self.account_drift(Some(rigid2.sqrt()));
+        }
         let mut sum = [0.0; 6];
         for (a, ..) in &parts {
             for (s, x) in sum.iter_mut().zip(a) {
@@ -1685,14 +1835,15 @@ impl Simulation {
     }
 
     /// Installs a saved Verlet list, the grains' bounding radii it was built for (m; `None`:
-    /// the grains' own, as a version-1 checkpoint implies) and the histories (checkpoint
-    /// restore); rebuilds the adjacency.
+    /// the grains' own, as a version-1 checkpoint implies), the histories and the pairs'
+    /// `travel` (m; see `pair_sleep`) (checkpoint restore); rebuilds the adjacency.
     pub(crate) fn restore_contacts(
         &mut self,
         verlet: VerletList,
         pair_hist: Vec<ContactHistory>,
         ext_hist: Vec<ContactHistory>,
         built_radii: Option<Vec<f64>>,
+        travel: f64,
     ) -> Result<(), DemError> {
         if pair_hist.len() != verlet.pairs().len() || ext_hist.len() != self.ext_hist.len() {
             return Err(DemError::Checkpoint(
@@ -1722,6 +1873,27 @@ impl Simulation {
             .map(|c| c.iter().any(holds_contact))
             .collect();
         self.build_adjacency();
+        self.travel = travel;
+        self.pairs_may_sleep = true;
+        // The shapes of the saved poses, which the sleeping pairs were measured against: a
+        // change through `grains_mut` before the first step is then measured from them.
+        let dt = self.config.dt;
+        let mut scratch = std::mem::take(&mut self.scratch);
+        let p = prepare(
+            &self.grains,
+            &self.verlet,
+            &self.built_radii,
+            &mut scratch,
+            dt,
+        );
+        scratch.next = Some((
+            dt,
+            Prepared {
+                drift: Some(0.0),
+                ..p
+            },
+        ));
+        self.scratch = scratch;
         Ok(())
     }
 
@@ -1794,5 +1966,174 @@ mod tests {
             sim.step().unwrap();
             assert_eq!(sim.scratch.next.map(|(_, p)| p.spheres), Some(spheres));
         }
+    }
+
+    /// 300 ellipsoids (1 : 0.8 : 0.6) in a 40 mm box, on a jittered lattice.
+    fn box_of_ellipsoids(config: EngineConfig, seed: u64) -> Simulation {
+        let side = 0.04;
+        let spec = crate::BedSpec {
+            count: 300,
+            min: DVec3::ZERO,
+            max: DVec3::new(side, side, 1.0),
+            gradation: crate::Gradation {
+                semi_axis: vec![2.5e-3, 2.0e-3, 1.5e-3],
+                fraction: vec![0.3, 0.4, 0.3],
+                ratio_b: 0.8,
+                ratio_c: 0.6,
+            },
+            material: 0,
+            density: 2650.0,
+            jitter: 0.5,
+        };
+        let grains = crate::lattice_bed(&spec, &mut Rng::new(seed)).unwrap();
+        let walls = crate::open_box(DVec3::ZERO, DVec3::new(side, side, 1.0), 0).unwrap();
+        Simulation::new(config, grains, walls, vec![], seed).unwrap()
+    }
+
+    /// Steps `sim` `steps` times beside a twin whose pairs are all woken before each step, and
+    /// checks after each that both hold the same grains, energies and contacts to the bit:
+    /// sleeping pairs change no force. Returns the most pairs asleep after a step.
+    fn assert_sleep_changes_no_force(sim: Simulation, steps: usize) -> usize {
+        assert_sleep_changes_no_force_with(sim, steps, |_, _| {})
+    }
+
+    /// [`assert_sleep_changes_no_force`] with `change(k, sim)` applied to both before step `k`.
+    fn assert_sleep_changes_no_force_with(
+        sim: Simulation,
+        steps: usize,
+        change: impl Fn(usize, &mut Simulation),
+    ) -> usize {
+        let (mut sleepy, mut awake) = (sim.clone(), sim);
+        let mut most = 0;
+        for k in 0..steps {
+            change(k, &mut sleepy);
+            change(k, &mut awake);
+            sleepy.step().unwrap();
+            pair_sleep::wake_all(&mut awake.pair_hist);
+            awake.step().unwrap();
+            most = most.max(sleepy.sleeping_pairs());
+            assert!(
+                sleepy.grains == awake.grains
+                    && sleepy.energy == awake.energy
+                    && sleepy.contacts() == awake.contacts(),
+                "step {k}: the run with sleeping pairs differs"
+            );
+        }
+        most
+    }
+
+    /// Grains thrown at 2 m/s with spins of up to 500 rad/s: pairs put to sleep far apart
+    /// must wake before they touch.
+    #[test]
+    fn sleeping_pairs_of_thrown_grains_change_no_force() {
+        let mut sim = box_of_ellipsoids(crate::config::test_config(2e-6, 5e7), 21);
+        let mut rng = Rng::new(22);
+        for b in &mut sim.grains_mut().body {
+            b.velocity = DVec3::new(
+                rng.range(-2.0, 2.0),
+                rng.range(-2.0, 2.0),
+                rng.range(-2.0, 2.0),
+            );
+            let spin = DVec3::new(rng.normal(), rng.normal(), rng.normal()) * 300.0;
+            b.set_angular_velocity(spin);
+        }
+        let most = assert_sleep_changes_no_force(sim, 3000);
+        assert!(most > 100, "at most {most} pairs asleep");
+    }
+
+    /// A pair asleep when its bed turns into spheres must be awake when it turns back: a
+    /// sphere step counts no drift. Two near-spheres (r = 2 mm, one axis 1e-6 shorter) at rest
+    /// 0.15 mm apart: the pair sleeps for 0.075 mm of travel. As exact spheres they approach to
+    /// 0.01 mm at 0.35 m/s each, within skin/2 of where the list was built (no rebuild), and
+    /// turned back into near-spheres they touch 0.02 mm of travel later.
+    #[test]
+    fn a_pair_asleep_before_its_bed_turns_to_spheres_wakes() {
+        let mut config = crate::config::test_config(2e-6, 5e7);
+        config.gravity = DVec3::ZERO;
+        let r = 2e-3;
+        let near = DVec3::new(r, r, r * (1.0 - 1e-6));
+        let mut grains = Grains::default();
+        for (k, x) in [0.0, 2.0 * r + 1.5e-4].into_iter().enumerate() {
+            let e = Ellipsoid::new(DVec3::new(x, 0.0, 0.0), DQuat::IDENTITY, near).unwrap();
+            let body = RigidBody::new(
+                e.center(),
+                e.orientation(),
+                e.mass(2650.0),
+                e.principal_inertia(2650.0),
+                BodyFlags::default(),
+            );
+            grains.push(k as u64, near, 0, body);
+        }
+        let mut probe = Simulation::new(config, grains, vec![], vec![], 1).unwrap();
+        let sim = probe.clone();
+        // (Only at the changes: `grains_mut` drops the prepared shapes, and the step after it
+        // takes the general instance.)
+        let change = |k: usize, sim: &mut Simulation| match k {
+            100 => {
+                let g = sim.grains_mut();
+                g.semi_axes.fill(DVec3::splat(r));
+                g.body[0].velocity = DVec3::X * 0.35;
+                g.body[1].velocity = DVec3::X * -0.35;
+            }
+            200 => sim.grains_mut().semi_axes.fill(near),
+            _ => {}
+        };
+        let most = assert_sleep_changes_no_force_with(sim, 300, change);
+        assert_eq!(most, 1, "the pair never slept");
+        // They did touch in the last phase, and not before.
+        let mut first = None;
+        for k in 0..300 {
+            change(k, &mut probe);
+            probe.step().unwrap();
+            if first.is_none() && !probe.contacts().is_empty() {
+                first = Some(k);
+            }
+        }
+        assert!(
+            first.is_some_and(|k| k >= 200),
+            "first contact at step {first:?}"
+        );
+        assert_eq!(probe.rebuilds(), 1, "the list was rebuilt");
+    }
+
+    /// Grains that only spin, in place and without gravity: nothing moves their centres, so
+    /// only the turns (`Ellipsoid::support_drift`) can wake a pair before the grains' tips
+    /// sweep into each other. 10 × 10 grains (2.5, 2.0, 1.5 mm) with their long axes across
+    /// the rows, 0.6 mm apart along and across them, spin at ±300 rad/s about the vertical.
+    #[test]
+    fn a_pair_of_spinning_grains_wakes_before_their_tips_meet() {
+        let mut config = crate::config::test_config(1e-6, 5e7);
+        config.gravity = DVec3::ZERO;
+        let axes = DVec3::new(2.5e-3, 2.0e-3, 1.5e-3);
+        let across = DQuat::from_rotation_z(std::f64::consts::FRAC_PI_2);
+        let mut grains = Grains::default();
+        for k in 0..100u64 {
+            let (ix, iy) = ((k % 10) as f64, (k / 10) as f64);
+            let e = Ellipsoid::new(DVec3::new(4.6e-3 * ix, 5.6e-3 * iy, 0.0), across, axes);
+            let e = e.unwrap();
+            let mut body = RigidBody::new(
+                e.center(),
+                e.orientation(),
+                e.mass(2650.0),
+                e.principal_inertia(2650.0),
+                BodyFlags::default(),
+            );
+            let sign = if (k + k / 10) % 2 == 0 { 1.0 } else { -1.0 };
+            body.set_angular_velocity(DVec3::Z * 300.0 * sign);
+            grains.push(k, axes, 0, body);
+        }
+        let sim = Simulation::new(config, grains, vec![], vec![], 1).unwrap();
+        let mut probe = sim.clone();
+        let most = assert_sleep_changes_no_force(sim, 3000);
+        assert!(most > 50, "at most {most} pairs asleep");
+        // The tips did meet: no contact at first, many later.
+        probe.step().unwrap();
+        assert!(probe.contacts().is_empty());
+        let mut later = 0;
+        for _ in 0..3000 {
+            probe.step().unwrap();
+            later = later.max(probe.contacts().len());
+        }
+        assert!(later > 50, "at most {later} contacts");
     }
 }

@@ -313,6 +313,20 @@ pub fn separated_along(e1: &Ellipsoid, e2: &Ellipsoid, n: DVec3) -> bool {
     delta_at(&e1.shape_matrix(), &e2.shape_matrix(), d, n) < 0.0
 }
 
+/// The gap (m) between the two planes of normal `n` (any non-zero length, from body 1 to body
+/// 2) that support the ellipsoids, `(n·d − √(nᵀM₁n) − √(nᵀM₂n))/|n|`: positive when that plane
+/// direction separates them, and then a lower bound on their distance.
+pub fn separation_along(e1: &Ellipsoid, e2: &Ellipsoid, n: DVec3) -> f64 {
+    let d = e2.center() - e1.center();
+    -delta_at(&e1.shape_matrix(), &e2.shape_matrix(), d, n) / n.length()
+}
+
+/// The gap (m) between the bounding spheres, `|d| − r₁ − r₂`: positive when they are apart,
+/// and then a lower bound on the ellipsoids' distance.
+pub fn bounding_sphere_gap(e1: &Ellipsoid, e2: &Ellipsoid) -> f64 {
+    e1.center().distance(e2.center()) - e1.bounding_radius() - e2.bounding_radius()
+}
+
 /// Contact geometry of two ellipsoids.
 ///
 /// `warm_start` is the previous step's normal (from 1 to 2) for a persistent contact; `None`

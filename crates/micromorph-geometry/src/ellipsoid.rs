@@ -205,6 +205,35 @@ impl Ellipsoid {
         self.semi_axes.max_element()
     }
 
+    /// An upper bound (m) on how far any supporting plane moves from this body to `to`:
+    /// `|h_to(n) − h_self(n)| ≤ |Δc| + maxᵢ|Δaᵢ| + a_max · 2 sin(θ/2)` for every unit `n`, with
+    /// `θ` the rotation between the two orientations and `a_max` this body's largest semi-axis
+    /// (`√(nᵀMn) = |diag(a) Rᵀn|`, and `|R₁ − R₂| = 2 sin(θ/2)`). `2 sin(θ/2)` is bounded by
+    /// `2 min(|q₁ − q₂|, |q₁ + q₂|)` (`= 4 sin(θ/4)`), which is exactly zero for the same
+    /// orientation; a sphere's planes do not turn at all. The move and the turn are summed
+    /// under one root, `x + y ≤ √(2(x² + y²))`. Two bodies whose supporting planes along some
+    /// direction are a gap `g` apart cannot touch before the drifts of the two, summed over the
+    /// steps, reach `g`: what lets a DEM engine skip a far pair for many steps.
+    pub fn support_drift(&self, to: &Ellipsoid) -> f64 {
+        let (rigid2, grow) = self.support_drift_parts(to);
+        rigid2.sqrt() + grow
+    }
+
+    /// The two parts of [`Ellipsoid::support_drift`] `= √r + g`: `r` (m²), the square of the
+    /// rigid part (`2(|Δc|² + (2 a_max chord)²)`, or `|Δc|²` for two spheres), and `g` (m),
+    /// the largest change of a semi-axis. For many bodies, `√(max r) + max g` bounds every
+    /// drift with one root.
+    pub fn support_drift_parts(&self, to: &Ellipsoid) -> (f64, f64) {
+        let grow = (to.semi_axes - self.semi_axes).abs().max_element();
+        let turns = !(self.is_sphere() && to.is_sphere());
+        let rigid2 = rigid_drift_squared(
+            (self.center, self.orientation),
+            (to.center, to.orientation),
+            turns.then(|| self.bounding_radius()),
+        );
+        (rigid2, grow)
+    }
+
     /// Support function `h(n) = n·c + √(nᵀMn)` (m) for a unit direction `n` (world).
     pub fn support(&self, n: DVec3) -> f64 {
         n.dot(self.center) + n.dot(self.shape_matrix() * n).sqrt()
@@ -262,6 +291,22 @@ impl Ellipsoid {
     }
 }
 
+/// The square (m²) of the rigid part of [`Ellipsoid::support_drift`] for a body of largest
+/// semi-axis `turning` (`None`: a sphere, whose supporting planes do not turn) moved from pose
+/// `from` to pose `to` (centre in m, unit orientation): `2(|Δc|² + (2 a chord)²)`, or `|Δc|²`.
+#[inline]
+pub fn rigid_drift_squared(from: (DVec3, DQuat), to: (DVec3, DQuat), turning: Option<f64>) -> f64 {
+    let shift2 = (to.0 - from.0).length_squared();
+    match turning {
+        None => shift2,
+        Some(a) => {
+            let (q1, q2) = (from.1, to.1);
+            let chord2 = (q1 - q2).length_squared().min((q1 + q2).length_squared());
+            2.0 * (shift2 + 4.0 * a * a * chord2)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -287,6 +332,54 @@ mod tests {
             assert!((grad.normalize() - n).length() < 1e-12);
             assert!((e.support(n) - n.dot(p)).abs() < 1e-12);
         }
+    }
+
+    /// The drift bounds the change of the support function over many directions, for moves,
+    /// turns (small and large) and growth, and is within √2 of a pure move.
+    #[test]
+    fn support_drift_bounds_every_supporting_plane() {
+        let e = body();
+        let dirs: Vec<DVec3> = (0..200)
+            .map(|k| {
+                let (t, p) = (k as f64 * 0.7, k as f64 * 1.3);
+                DVec3::new(t.cos() * p.sin(), t.sin() * p.sin(), p.cos()).normalize()
+            })
+            .collect();
+        let turns = [0.0, 1e-6, 1e-3, 0.5, 3.0];
+        for (k, &angle) in turns.iter().enumerate() {
+            let q = DQuat::from_axis_angle(DVec3::new(1.0, -2.0, 0.5).normalize(), angle)
+                * e.orientation();
+            let grow = DVec3::new(0.0, 1e-3 * k as f64, -2e-4);
+            let to = Ellipsoid::new(
+                e.center() + DVec3::new(1e-3, -2e-3, 5e-4),
+                q,
+                e.semi_axes() + grow,
+            )
+            .unwrap();
+            let drift = e.support_drift(&to);
+            let worst = dirs
+                .iter()
+                .map(|&n| (to.support(n) - e.support(n)).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                worst <= drift,
+                "turn {angle}: moved {worst} > bound {drift}"
+            );
+        }
+        let moved =
+            Ellipsoid::new(e.center() + DVec3::X * 1e-3, e.orientation(), e.semi_axes()).unwrap();
+        let drift = e.support_drift(&moved);
+        assert!((drift - 2f64.sqrt() * 1e-3).abs() < 1e-15);
+        assert!((moved.support(DVec3::X) - e.support(DVec3::X) - 1e-3).abs() < 1e-12);
+        // A sphere's planes move with its centre alone, however it turns.
+        let ball = Ellipsoid::sphere(e.center(), 1.0).unwrap();
+        let turned = Ellipsoid::new(e.center() + DVec3::Y * 1e-3, e.orientation(), DVec3::ONE);
+        let turned = turned.unwrap();
+        assert!((ball.support_drift(&turned) - 1e-3).abs() < 1e-15);
+        for &n in &dirs {
+            assert!((turned.support(n) - ball.support(n)).abs() <= 1e-3 + 1e-15);
+        }
+        assert_eq!(e.support_drift(&e), 0.0, "no drift without a change");
     }
 
     #[test]

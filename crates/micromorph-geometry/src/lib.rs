@@ -43,9 +43,10 @@ mod sphere;
 
 pub use aabb::Aabb;
 pub use contact::{
-    ContactGeometry, ContactStatus, SolverOptions, bounding_spheres_apart, ellipsoid_ellipsoid,
-    ellipsoid_ellipsoid_without_tensors, separated_along, sphere_pair_without_tensors,
+    ContactGeometry, ContactStatus, SolverOptions, bounding_sphere_gap, bounding_spheres_apart,
+    ellipsoid_ellipsoid, ellipsoid_ellipsoid_without_tensors, separated_along, separation_along,
+    sphere_pair_without_tensors,
 };
-pub use ellipsoid::{Ellipsoid, ShapeError};
+pub use ellipsoid::{Ellipsoid, ShapeError, rigid_drift_squared};
 pub use plane::{Plane, ellipsoid_plane};
 pub use sphere::sphere_sphere;
