@@ -1968,6 +1968,18 @@ mod tests {
         }
     }
 
+    /// A grain of shape `e` at rest, of quartz (2650 kg/m³).
+    fn quartz_at_rest(e: &Ellipsoid) -> RigidBody {
+        let (m, inertia) = (e.mass(2650.0), e.principal_inertia(2650.0));
+        RigidBody::new(
+            e.center(),
+            e.orientation(),
+            m,
+            inertia,
+            BodyFlags::default(),
+        )
+    }
+
     /// 300 ellipsoids (1 : 0.8 : 0.6) in a 40 mm box, on a jittered lattice.
     fn box_of_ellipsoids(config: EngineConfig, seed: u64) -> Simulation {
         let side = 0.04;
@@ -2055,14 +2067,7 @@ mod tests {
         let mut grains = Grains::default();
         for (k, x) in [0.0, 2.0 * r + 1.5e-4].into_iter().enumerate() {
             let e = Ellipsoid::new(DVec3::new(x, 0.0, 0.0), DQuat::IDENTITY, near).unwrap();
-            let body = RigidBody::new(
-                e.center(),
-                e.orientation(),
-                e.mass(2650.0),
-                e.principal_inertia(2650.0),
-                BodyFlags::default(),
-            );
-            grains.push(k as u64, near, 0, body);
+            grains.push(k as u64, near, 0, quartz_at_rest(&e));
         }
         let mut probe = Simulation::new(config, grains, vec![], vec![], 1).unwrap();
         let sim = probe.clone();
@@ -2110,14 +2115,7 @@ mod tests {
         for k in 0..100u64 {
             let (ix, iy) = ((k % 10) as f64, (k / 10) as f64);
             let e = Ellipsoid::new(DVec3::new(4.6e-3 * ix, 5.6e-3 * iy, 0.0), across, axes);
-            let e = e.unwrap();
-            let mut body = RigidBody::new(
-                e.center(),
-                e.orientation(),
-                e.mass(2650.0),
-                e.principal_inertia(2650.0),
-                BodyFlags::default(),
-            );
+            let mut body = quartz_at_rest(&e.unwrap());
             let sign = if (k + k / 10) % 2 == 0 { 1.0 } else { -1.0 };
             body.set_angular_velocity(DVec3::Z * 300.0 * sign);
             grains.push(k, axes, 0, body);
