@@ -92,6 +92,27 @@ impl Ellipsoid {
     /// normalised here, so round-off away from unit length is fine) and semi-axes `semi_axes`
     /// (m, along body x, y, z).
     pub fn new(center: DVec3, orientation: DQuat, semi_axes: DVec3) -> Result<Self, ShapeError> {
+        // The common case, an integrator's pose (every grain, every step), in a few comparisons,
+        // each false for a NaN: a valid centre and semi-axes and a near-unit quaternion. Its
+        // result is the one the checks below would give. Anything else takes them, for the
+        // error that names the field.
+        let n2 = orientation.length_squared();
+        if let Some(scale) = near_unit_scale(n2)
+            && center.abs().cmple(DVec3::splat(MAX_LENGTH)).all()
+            && semi_axes.cmpge(DVec3::splat(MIN_LENGTH)).all()
+            && semi_axes.cmple(DVec3::splat(MAX_LENGTH)).all()
+        {
+            return Ok(Self::from_valid(center, orientation * scale, semi_axes));
+        }
+        Self::new_checked(center, orientation, semi_axes)
+    }
+
+    /// [`Ellipsoid::new`] one field at a time: the error names the first that is invalid.
+    fn new_checked(
+        center: DVec3,
+        orientation: DQuat,
+        semi_axes: DVec3,
+    ) -> Result<Self, ShapeError> {
         check_finite("center", &center.to_array())?;
         check_finite("semi_axes", &semi_axes.to_array())?;
         let q = orientation;
@@ -104,7 +125,7 @@ impl Ellipsoid {
         }
         Self::check_center(center)?;
         let n2 = q.length_squared();
-        // An integrator's unit quaternion (every step of a run comes here) takes the cheap way.
+        // (Near unit length: one Newton step, as above.)
         let unit = if let Some(scale) = near_unit_scale(n2) {
             q * scale
         } else {
@@ -114,14 +135,20 @@ impl Ellipsoid {
             }
             q / norm
         };
+        Ok(Self::from_valid(center, unit, semi_axes))
+    }
+
+    /// The ellipsoid of a checked centre, unit quaternion and semi-axes.
+    #[inline(always)]
+    fn from_valid(center: DVec3, orientation: DQuat, semi_axes: DVec3) -> Self {
         let mut e = Ellipsoid {
             center,
-            orientation: unit,
+            orientation,
             semi_axes,
             shape: [0.0; 6],
         };
         e.update_matrices();
-        Ok(e)
+        e
     }
 
     /// A sphere of radius `radius` (m) centred at `center`.
@@ -310,6 +337,53 @@ pub fn rigid_drift_squared(from: (DVec3, DQuat), to: (DVec3, DQuat), turning: Op
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The quick path of `new` gives what the field-by-field checks give: the same ellipsoid
+    /// or the same error, at and beyond every limit, for NaN and infinity, and for quaternions
+    /// near and far from unit length.
+    #[test]
+    fn the_quick_path_of_new_agrees_with_the_checks() {
+        let q = DQuat::from_euler(glam::EulerRot::ZYX, 0.3, -0.7, 1.1);
+        let quats = [
+            q,
+            q * (1.0 + 4e-9),
+            q * (1.0 + 1e-8),
+            q * 3.0,
+            q * 0.0,
+            q * f64::NAN,
+        ];
+        let values = [
+            0.0,
+            -2.5,
+            1e-3,
+            MIN_LENGTH,
+            MIN_LENGTH * 0.999,
+            MAX_LENGTH,
+            MAX_LENGTH * 1.001,
+            -MAX_LENGTH,
+            f64::INFINITY,
+            f64::NAN,
+        ];
+        let mut accepted = 0;
+        for &q in &quats {
+            for &v in &values {
+                for k in 0..3 {
+                    let mut c = DVec3::new(1.0, -2.0, 0.5);
+                    let mut a = DVec3::new(3.0, 2.0, 1.0);
+                    c[k] = v;
+                    a[k] = v;
+                    for (c, a) in [(c, DVec3::new(3.0, 2.0, 1.0)), (DVec3::ZERO, a)] {
+                        let quick = Ellipsoid::new(c, q, a);
+                        // (Compared as printed: an error's NaN is not equal to itself.)
+                        let checked = Ellipsoid::new_checked(c, q, a);
+                        assert_eq!(format!("{quick:?}"), format!("{checked:?}"), "{c} {q} {a}");
+                        accepted += quick.is_ok() as usize;
+                    }
+                }
+            }
+        }
+        assert!(accepted > 100, "only {accepted} accepted");
+    }
 
     fn body() -> Ellipsoid {
         let q = DQuat::from_euler(glam::EulerRot::ZYX, 0.3, -0.7, 1.1);
