@@ -466,5 +466,16 @@ mod tests {
             assert_eq!(s.energy, a.energy);
         }
         assert!(resumed[2].checkpoint_bytes() == a.checkpoint_bytes());
+        // Written between a change and the next step: one grain moved, another grown. The
+        // resumed run must count the drift the original's next step counts.
+        let g = a.grains_mut();
+        g.body[0].position.x += 1e-5;
+        g.semi_axes[1] += DVec3::splat(1e-5);
+        let mut b = Simulation::from_checkpoint(config(), &a.checkpoint_bytes()).unwrap();
+        for _ in 0..200 {
+            a.step().unwrap();
+            b.step().unwrap();
+        }
+        assert!(b.checkpoint_bytes() == a.checkpoint_bytes());
     }
 }

@@ -310,9 +310,15 @@ fn prepare(
         spheres: !not_sphere.load(Ordering::Relaxed),
         drift: known.then(|| {
             let max = |x: &AtomicU64| f64::from_bits(x.load(Ordering::Relaxed));
-            max(&rigid2).sqrt() + max(&grow)
+            drift_bound(max(&rigid2), max(&grow))
         }),
     }
+}
+
+/// The bound on every grain's support drift from the largest rigid part squared (m²) and the
+/// largest growth (m) of any grain (`Ellipsoid::support_drift_parts`): one root for all.
+fn drift_bound(max_rigid2: f64, max_grow: f64) -> f64 {
+    max_rigid2.sqrt() + max_grow
 }
 
 /// One grain's part of [`prepare`]: writes its shape (a unit-sphere placeholder when the pose
@@ -591,7 +597,8 @@ impl Simulation {
             return self.travel;
         }
         let g = &self.grains;
-        let (drift, spheres) = g
+        // (The same bound as that `prepare` will find.)
+        let (rigid2, grow, spheres) = g
             .body
             .iter()
             .zip(&g.semi_axes)
@@ -599,13 +606,15 @@ impl Simulation {
             .map(|((b, a), old)| {
                 let new = Ellipsoid::new(b.position, b.orientation, *a)
                     .unwrap_or_else(|_| placeholder_shape());
-                (old.support_drift(&new), new.is_sphere())
+                (old.support_drift_parts(&new), new.is_sphere())
             })
-            .fold((0.0, true), |(d, s), (x, y)| (f64::max(d, x), s && y));
+            .fold((0.0, 0.0, true), |(r, g, s), ((x, y), z)| {
+                (f64::max(r, x), f64::max(g, y), s && z)
+            });
         if spheres {
             self.travel
         } else {
-            self.travel + 2.0 * drift
+            self.travel + 2.0 * drift_bound(rigid2, grow)
         }
     }
 
