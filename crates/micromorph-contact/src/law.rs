@@ -87,6 +87,7 @@ pub struct RelativeMotion {
 impl RelativeMotion {
     /// The relative motion at contact point `point` with normal `normal`, for a step `dt` (s);
     /// `history` supplies the previous contact point when the contact persists.
+    #[inline(always)]
     pub fn new(
         point: DVec3,
         normal: DVec3,
@@ -238,7 +239,7 @@ fn sin_and_versine(x: f64) -> (f64, f64) {
 /// evaluation (s; 0 for the first evaluation of a run, so pre-existing contacts start with an
 /// unloaded spring). The history is transported, incremented by the tangential relative
 /// displacement, capped by Coulomb, and reset when the bodies no longer overlap.
-#[inline]
+#[inline(always)]
 pub fn evaluate(
     law: Law,
     params: &PairParameters,
