@@ -88,7 +88,7 @@ pub fn summary(runs: &[Vec<Figures>]) -> Vec<(Figures, f64, usize)> {
 
 /// The timed steps of the two cachegrind runs of `--instructions`: the counts' difference is
 /// the instructions of 40 steps.
-const COUNTED_STEPS: [usize; 2] = [20, 60];
+pub const COUNTED_STEPS: [usize; 2] = [20, 60];
 
 /// The instruction count of a cachegrind output file (its `summary:` line).
 pub fn cachegrind_total(text: &str) -> anyhow::Result<u64> {
@@ -100,39 +100,97 @@ pub fn cachegrind_total(text: &str) -> anyhow::Result<u64> {
         .context("the cachegrind summary is not a count")
 }
 
-/// Instructions per particle-step of one binary: two cachegrind runs, `COUNTED_STEPS` apart.
-fn instructions_per_particle_step(
+/// The instruction counts of a cachegrind output file per function (`fn=` blocks; a function
+/// that appears in several blocks, one per source file, is summed).
+pub fn cachegrind_by_function(text: &str) -> std::collections::BTreeMap<String, u64> {
+    let mut counts = std::collections::BTreeMap::new();
+    let mut function: Option<&str> = None;
+    for line in text.lines() {
+        if let Some(name) = line.strip_prefix("fn=") {
+            function = Some(name.trim());
+        } else if let (Some(f), Some(first)) = (function, line.bytes().next())
+            && first.is_ascii_digit()
+        {
+            // `<line> <Ir>`: with `--cache-sim=no` the one event is the instruction count.
+            if let Some(ir) = line
+                .split_whitespace()
+                .nth(1)
+                .and_then(|x| x.parse::<u64>().ok())
+            {
+                *counts.entry(f.to_string()).or_insert(0) += ir;
+            }
+        }
+    }
+    counts
+}
+
+/// One run of `program args…` from `dir` under cachegrind (instruction counts only):
+/// its standard output and the text of its cachegrind file.
+pub fn cachegrind(
+    program: &Path,
+    args: &[String],
+    dir: &Path,
+    env: &[(&str, &str)],
+) -> anyhow::Result<(String, String)> {
+    let file = std::env::temp_dir().join(format!(
+        "xtask-cg-{}-{}.cg",
+        std::process::id(),
+        program
+            .file_name()
+            .and_then(|f| f.to_str())
+            .unwrap_or("run")
+    ));
+    let out = Command::new("valgrind")
+        .args(["--tool=cachegrind", "--cache-sim=no"])
+        .arg(format!("--cachegrind-out-file={}", file.display()))
+        .arg(program)
+        .args(args)
+        .current_dir(dir)
+        .envs(env.iter().copied())
+        .output()
+        .context("cannot start valgrind (Debian: apt-get install valgrind)")?;
+    if !out.status.success() {
+        bail!(
+            "valgrind {} failed:\n{}",
+            program.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let text =
+        std::fs::read_to_string(&file).with_context(|| format!("read {}", file.display()))?;
+    std::fs::remove_file(&file).ok();
+    Ok((String::from_utf8_lossy(&out.stdout).into_owned(), text))
+}
+
+/// Instructions per particle-step from the counts of two runs `COUNTED_STEPS` apart, of
+/// `particles` particles: what one step costs, with setup and loading cancelled.
+pub fn per_particle_step(counts: [f64; 2], particles: f64) -> f64 {
+    let steps = (COUNTED_STEPS[1] - COUNTED_STEPS[0]) as f64;
+    (counts[1] - counts[0]) / (particles * steps)
+}
+
+/// Instructions per particle-step of one throughput binary: two cachegrind runs,
+/// `COUNTED_STEPS` apart.
+pub fn instructions_per_particle_step(
     root: &Path,
     binary: &str,
     args: &[String],
 ) -> anyhow::Result<f64> {
-    let mut totals = vec![];
+    let mut totals = [0.0; 2];
     let mut grains = 0.0;
-    for steps in COUNTED_STEPS {
-        let file = std::env::temp_dir().join(format!("xtask-ab-{}.cg", std::process::id()));
-        let out = Command::new("valgrind")
-            .args(["--tool=cachegrind", "--cache-sim=no"])
-            .arg(format!("--cachegrind-out-file={}", file.display()))
-            .arg(binary)
-            .args(args)
-            .args(["--threads", "1", "--steps", &steps.to_string()])
-            .current_dir(root)
-            .output()
-            .context("cannot start valgrind (Debian: apt-get install valgrind)")?;
-        if !out.status.success() {
-            bail!(
-                "valgrind {binary} failed:\n{}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-        }
-        grains = line_field(&String::from_utf8_lossy(&out.stdout), "bench scene=", "n=")?;
-        let text =
-            std::fs::read_to_string(&file).with_context(|| format!("read {}", file.display()))?;
-        std::fs::remove_file(&file).ok();
-        totals.push(cachegrind_total(&text)? as f64);
+    for (total, steps) in totals.iter_mut().zip(COUNTED_STEPS) {
+        let mut args = args.to_vec();
+        args.extend([
+            "--threads".into(),
+            "1".into(),
+            "--steps".into(),
+            steps.to_string(),
+        ]);
+        let (stdout, text) = cachegrind(Path::new(binary), &args, root, &[])?;
+        grains = line_field(&stdout, "bench scene=", "n=")?;
+        *total = cachegrind_total(&text)? as f64;
     }
-    let steps = (COUNTED_STEPS[1] - COUNTED_STEPS[0]) as f64;
-    Ok((totals[1] - totals[0]) / (grains * steps))
+    Ok(per_particle_step(totals, grains))
 }
 
 /// Checks the binaries both modes are given.
@@ -269,6 +327,21 @@ mod tests {
                     fl=a.rs\nfn=f\n12 7\nsummary: 123456789\n";
         assert_eq!(cachegrind_total(text).unwrap(), 123_456_789);
         assert!(cachegrind_total("events: Ir\n12 7\n").is_err());
+    }
+
+    /// Each function's count is the sum of the `<line> <Ir>` lines of its blocks, in any file;
+    /// header lines and the summary count for no function.
+    #[test]
+    fn cachegrind_counts_are_summed_per_function() {
+        let text = "events: Ir\nfl=a.cpp\nfn=pair\n10 5\n11 7\nfn=fix\n3 2\n\
+                    fl=b.h\nfn=pair\n40 100\nsummary: 114\n";
+        let by = cachegrind_by_function(text);
+        assert_eq!(by.get("pair"), Some(&112));
+        assert_eq!(by.get("fix"), Some(&2));
+        assert_eq!(by.len(), 2);
+        assert_eq!(by.values().sum::<u64>(), cachegrind_total(text).unwrap());
+        // 40 steps of 10 particles apart.
+        assert_eq!(per_particle_step([1000.0, 1400.0], 10.0), 1.0);
     }
 
     /// The paired ratio is the median of the per-round ratios, not the ratio of the medians:

@@ -11,9 +11,10 @@
 //!   ratios of the medians. A complete set (no selection; or `--settled [--n N]`) runs 3 rounds
 //!   unless told otherwise and writes its table into docs/performance.md; with liggghts
 //!   installed, a complete lattice run ends with the peer comparison below.
-//! * `cargo xtask bench --peer [--n 5000|20000|50000] [--steps S] [--repeats R]` — micromorph and
-//!   LIGGGHTS on the same settled sphere bed, one core each, interleaved (`peer.rs`); the result
-//!   goes into docs/performance.md.
+//! * `cargo xtask bench --peer [--n 5000|20000|50000] [--steps S] [--repeats R] [--instructions]`
+//!   — micromorph and LIGGGHTS on the same settled sphere bed, one core each, interleaved
+//!   (`peer.rs`), or with `--instructions` both counted under cachegrind (exact on a loaded
+//!   machine); the result goes into docs/performance.md.
 //! * `cargo xtask ab BIN BIN… [--rounds R] [--instructions] -- ARGS…` — A/B timing of builds of
 //!   the throughput binary on one scene, the order rotating from round to round (`ab.rs`):
 //!   median rates, the median per-round ratio to the first binary, phases in ns per grain; or
@@ -51,7 +52,7 @@ enum Task {
     Bench {
         /// Arguments passed on: --scene spheres|ellipsoids, --n N, --threads T, --steps S,
         /// --repeats R, --tolerance RAD, --settled, --records, --no-peer; or --peer [--n N]
-        /// [--steps S] [--repeats R] for the side-by-side run against LIGGGHTS.
+        /// [--steps S] [--repeats R] [--instructions] for the side-by-side run against LIGGGHTS.
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
     },
@@ -148,6 +149,7 @@ fn main() -> anyhow::Result<()> {
                 n: get("--n", 20_000)?,
                 steps: get("--steps", 2000)?,
                 repeats: get("--repeats", 3)?,
+                instructions: args.iter().any(|a| a == "--instructions"),
             };
             peer::run(&workspace_root()?, &opts)
         }
@@ -218,6 +220,7 @@ fn main() -> anyhow::Result<()> {
                     n: 20_000,
                     steps: 2000,
                     repeats: 3,
+                    instructions: false,
                 };
                 peer::run(&root, &opts)?;
             } else if !peer_installed {

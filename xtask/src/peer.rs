@@ -23,6 +23,8 @@ pub struct PeerOptions {
     pub steps: usize,
     /// Interleaved repeats of each code.
     pub repeats: usize,
+    /// Count instructions under cachegrind instead of timing ([`count_instructions`]).
+    pub instructions: bool,
 }
 
 fn rate(stdout: &str, prefix: &str) -> anyhow::Result<f64> {
@@ -92,6 +94,9 @@ pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
     if !bed.exists() {
         eprintln!("xtask: preparing the peer bed with LIGGGHTS (installs it if missing) ...");
         liggghts(true)?;
+    }
+    if opts.instructions {
+        return count_instructions(root, &work, &bed, opts.n);
     }
     let ours = || -> anyhow::Result<f64> {
         let out = Command::new(root.join("target/release/throughput"))
@@ -177,4 +182,120 @@ pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
         &format!("bench-peer-{}", opts.n),
         &content,
     )
+}
+
+/// Whether a LIGGGHTS function (a demangled name from cachegrind) computes contact forces: the
+/// granular pair style, the granular walls (templates of the contact models too) and the
+/// contact models, which both call.
+fn is_contact_force(function: &str) -> bool {
+    function.contains("PairStyles::") || function.contains("ContactModels::")
+}
+
+/// `--instructions`: both codes on the peer bed under cachegrind, each at two step counts
+/// (`ab::COUNTED_STEPS`), one process and thread each. The counts' difference per
+/// particle-step is what one step costs, with setup and bed loading cancelled, and it is the
+/// same on a loaded machine as on an idle one. Prints
+/// `peer-instructions scene=spheres n=<N> micromorph=<x> liggghts=<y> ratio=<x/y> liggghts_contact_share=<s>`
+/// and writes the table into docs/performance.md. Instructions are not time: what a cache miss
+/// or a dependency chain costs shows only in the timed comparison.
+fn count_instructions(root: &Path, work: &Path, bed: &Path, n: usize) -> anyhow::Result<()> {
+    let ours = crate::ab::instructions_per_particle_step(
+        root,
+        &root.join("target/release/throughput").display().to_string(),
+        &["--peer-bed".into(), bed.display().to_string()],
+    )?;
+    // LIGGGHTS itself (an MPI singleton), not `mpirun`, is what cachegrind must see.
+    let liggghts = Command::new("sh")
+        .args(["-c", "command -v liggghts"])
+        .output()
+        .context("cannot start sh")?;
+    let program = String::from_utf8_lossy(&liggghts.stdout).trim().to_string();
+    if program.is_empty() {
+        bail!("liggghts is not on PATH (the first `cargo xtask bench --peer` installs it)");
+    }
+    let env = [
+        ("OMPI_ALLOW_RUN_AS_ROOT", "1"),
+        ("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1"),
+    ];
+    let (mut totals, mut contact) = ([0.0; 2], [0.0; 2]);
+    for (k, steps) in crate::ab::COUNTED_STEPS.into_iter().enumerate() {
+        let log = std::env::temp_dir().join(format!("xtask-liggghts-{steps}.log"));
+        let args: Vec<String> = [
+            "-in",
+            "in.bench",
+            "-var",
+            "N",
+            &n.to_string(),
+            "-var",
+            "nsteps",
+            &steps.to_string(),
+            // The warm-up the timed runs take before their loop: the same in both counts.
+            "-var",
+            "nwarm",
+            "5",
+            "-log",
+            &log.display().to_string(),
+        ]
+        .map(String::from)
+        .to_vec();
+        let (_, text) = crate::ab::cachegrind(Path::new(&program), &args, work, &env)?;
+        totals[k] = crate::ab::cachegrind_total(&text)? as f64;
+        contact[k] = crate::ab::cachegrind_by_function(&text)
+            .iter()
+            .filter(|(f, _)| is_contact_force(f))
+            .map(|(_, c)| *c as f64)
+            .sum();
+    }
+    let theirs = crate::ab::per_particle_step(totals, n as f64);
+    let their_contacts = crate::ab::per_particle_step(contact, n as f64);
+    let share = their_contacts / theirs;
+    println!(
+        "peer-instructions scene=spheres n={n} micromorph={ours:.0} liggghts={theirs:.0} ratio={:.3} liggghts_contact_share={share:.3}",
+        ours / theirs
+    );
+    let content = format!(
+        "Counted {}, {n} grains, cachegrind, one thread each; instructions per particle-step, \
+         from runs of {} and {} steps:\n\n\
+         | code | instructions per particle-step | of which contact forces (pairs and walls) |\n|---|---|---|\n\
+         | micromorph | {ours:.0} | |\n| LIGGGHTS | {theirs:.0} | {their_contacts:.0} ({:.0} %) |\n\n\
+         - micromorph / LIGGGHTS: **{:.3}×** the instructions. Their time ratio differs by \
+         what an instruction costs in each code (cache misses, dependency chains).\n",
+        crate::docs::stamp(),
+        crate::ab::COUNTED_STEPS[0],
+        crate::ab::COUNTED_STEPS[1],
+        100.0 * share,
+        ours / theirs
+    );
+    crate::docs::write_section(
+        &root.join("docs/performance.md"),
+        &format!("bench-peer-instructions-{n}"),
+        &content,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_contact_force;
+
+    /// The contact forces are the granular pair style, the granular walls and the contact
+    /// models; the integrator, the wall fix's bookkeeping and the neighbour list are not.
+    #[test]
+    fn liggghts_contact_force_functions_are_recognised() {
+        assert!(is_contact_force(
+            "LIGGGHTS::PairStyles::Granular<LIGGGHTS::ContactModels::ContactModel<...>>::compute_force(...)"
+        ));
+        assert!(is_contact_force(
+            "LIGGGHTS::ContactModels::TangentialModel<2>::surfacesIntersect(...)"
+        ));
+        assert!(is_contact_force(
+            "LIGGGHTS::Walls::Granular<LIGGGHTS::ContactModels::ContactModel<...>>::compute_force(...)"
+        ));
+        assert!(!is_contact_force(
+            "LAMMPS_NS::FixNVESphere::initial_integrate(int)"
+        ));
+        assert!(!is_contact_force(
+            "LAMMPS_NS::FixWallGran::post_force_primitive(int)"
+        ));
+        assert!(!is_contact_force("LAMMPS_NS::Neighbor::check_distance()"));
+    }
 }
