@@ -190,7 +190,7 @@ pub fn torque_about(x: DVec3, centre: DVec3, force: DVec3) -> DVec3 {
 /// Carries the stored spring from the old tangent plane into the new one: the minimal rotation
 /// taking the old normal to `n`, then the twist of the pair about `n` by `twist` rad. Both are
 /// rigid rotations, so `|ξ|` and hence `|Fₜ|` are unchanged when the pair turns as a whole.
-#[inline]
+#[inline(always)]
 fn transport(history: &ContactHistory, n: DVec3, twist: f64) -> DVec3 {
     let old = history.normal;
     if old == DVec3::ZERO {
@@ -239,6 +239,9 @@ fn sin_and_versine(x: f64) -> (f64, f64) {
 /// evaluation (s; 0 for the first evaluation of a run, so pre-existing contacts start with an
 /// unloaded spring). The history is transported, incremented by the tangential relative
 /// displacement, capped by Coulomb, and reset when the bodies no longer overlap.
+// Always inlined, with `RelativeMotion::new` and `transport`: out of line, the pair loops built
+// the whole geometry and response in memory for it (cachegrind: -2.3 % instructions per
+// particle-step on the peer's spheres, -1.5 % on settled ellipsoids; docs/performance.md).
 #[inline(always)]
 pub fn evaluate(
     law: Law,
