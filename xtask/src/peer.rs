@@ -7,6 +7,9 @@
 //! Debian registry needed) and prepares the bed (about 7 minutes at 20 000 grains on two
 //! cores, about 30 at 50 000). micromorph
 //! reads the bed that LIGGGHTS exports as text and starts from it at rest.
+//!
+//! With `--instructions` both codes are counted under cachegrind instead of timed
+//! ([`count_instructions`]): exact on a busy machine, but blind to what an instruction costs.
 
 use std::path::Path;
 use std::process::Command;
@@ -229,7 +232,8 @@ fn count_instructions(root: &Path, work: &Path, bed: &Path, n: usize) -> anyhow:
             "-var",
             "nsteps",
             &steps.to_string(),
-            // The warm-up the timed runs take before their loop: the same in both counts.
+            // A short warm-up (the timed runs take 200 steps): the same in both counts, so it
+            // cancels.
             "-var",
             "nwarm",
             "5",
