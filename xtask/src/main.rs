@@ -151,6 +151,15 @@ fn main() -> anyhow::Result<()> {
                 repeats: get("--repeats", 3)?,
                 instructions: args.iter().any(|a| a == "--instructions"),
             };
+            // A count takes its own step counts and needs no repeats: say so, not ignore them.
+            if opts.instructions
+                && let Some(a) = args.iter().find(|a| *a == "--steps" || *a == "--repeats")
+            {
+                bail!(
+                    "bench --peer --instructions: {a} is not used (the count runs {:?} steps, once)",
+                    ab::COUNTED_STEPS
+                );
+            }
             peer::run(&workspace_root()?, &opts)
         }
         Task::Bench { args } => {
@@ -208,10 +217,7 @@ fn main() -> anyhow::Result<()> {
                 let section = if settled { "bench-settled" } else { "bench" };
                 docs::write_section(&root.join("docs/performance.md"), section, &content)?;
             }
-            let peer_installed = Command::new("sh")
-                .args(["-c", "command -v liggghts"])
-                .output()
-                .is_ok_and(|o| o.status.success());
+            let peer_installed = peer::liggghts_on_path().is_some();
             if peer_installed && complete && !settled && !no_peer {
                 eprintln!(
                     "xtask: liggghts is installed: the peer comparison follows (--no-peer skips it)"

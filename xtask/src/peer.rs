@@ -187,6 +187,17 @@ pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
     )
 }
 
+/// The path of the `liggghts` executable, when it is installed.
+pub fn liggghts_on_path() -> Option<String> {
+    let out = Command::new("sh")
+        .args(["-c", "command -v liggghts"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())?;
+    let path = String::from_utf8_lossy(&out.stdout).trim().to_string();
+    (!path.is_empty()).then_some(path)
+}
+
 /// Whether a LIGGGHTS function (a demangled name from cachegrind) computes contact forces: the
 /// granular pair style, the granular walls (templates of the contact models too) and the
 /// contact models, which both call.
@@ -208,14 +219,9 @@ fn count_instructions(root: &Path, work: &Path, bed: &Path, n: usize) -> anyhow:
         &["--peer-bed".into(), bed.display().to_string()],
     )?;
     // LIGGGHTS itself (an MPI singleton), not `mpirun`, is what cachegrind must see.
-    let liggghts = Command::new("sh")
-        .args(["-c", "command -v liggghts"])
-        .output()
-        .context("cannot start sh")?;
-    let program = String::from_utf8_lossy(&liggghts.stdout).trim().to_string();
-    if program.is_empty() {
+    let Some(program) = liggghts_on_path() else {
         bail!("liggghts is not on PATH (the first `cargo xtask bench --peer` installs it)");
-    }
+    };
     let env = [
         ("OMPI_ALLOW_RUN_AS_ROOT", "1"),
         ("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1"),
