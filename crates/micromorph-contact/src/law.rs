@@ -198,15 +198,19 @@ fn transport(history: &ContactHistory, n: DVec3, twist: f64) -> DVec3 {
     }
     let mut xi = history.tangential;
     if xi != DVec3::ZERO {
-        // Rodrigues without trigonometry: R ξ = ξ c + k × ξ + k (k·ξ)/(1 + c), k = old × n.
+        // The minimal rotation as two reflections, through the planes normal to old + n and
+        // to n: R ξ = ξ − ((old + n)·ξ)/(1 + c) (old + n) + 2 (old·ξ) n, c = old·n. The stored
+        // ξ lies in the old tangent plane (it ended the last evaluation there), so old·ξ is
+        // round-off: R ξ = ξ − (n·ξ)/(1 + c) (old + n), with no trigonometry and half the
+        // products of Rodrigues' form.
         let c = old.dot(n);
         if c > -0.999_999 {
-            let k = old.cross(n);
-            xi = xi * c + k.cross(xi) + k * (k.dot(xi) / (1.0 + c));
+            xi -= (old + n) * (n.dot(xi) / (1.0 + c));
         }
+        // The twist about n of a ξ in the plane of n: ξ cos θ + (n × ξ) sin θ.
         if twist != 0.0 {
             let (s, one_minus_cos) = sin_and_versine(twist);
-            xi = xi * (1.0 - one_minus_cos) + n.cross(xi) * s + n * (n.dot(xi) * one_minus_cos);
+            xi = xi * (1.0 - one_minus_cos) + n.cross(xi) * s;
         }
         xi -= n * n.dot(xi); // round-off back into the plane
     }

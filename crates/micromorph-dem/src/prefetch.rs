@@ -17,12 +17,20 @@
 /// value read or written).
 #[inline(always)]
 pub(crate) fn prefetch<T>(value: &T) {
+    prefetch_start(value, size_of::<T>());
+}
+
+/// Asks for the cache lines of the first `bytes` bytes of `*value` only (at most its size):
+/// what a loop reads of a larger value, e.g. a sphere's centre and radius, which
+/// `Ellipsoid` keeps in its first line.
+#[inline(always)]
+pub(crate) fn prefetch_start<T>(value: &T, bytes: usize) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
         const LINE: usize = 64;
         let start = value as *const T as *const i8;
-        let size = size_of::<T>().max(1);
+        let size = bytes.min(size_of::<T>()).max(1);
         // Points at most a line apart from the first byte to the last touch every line the
         // value spans; their number is a constant, so the loop unrolls (the last line may be
         // asked for twice, which costs one instruction).
@@ -40,12 +48,12 @@ pub(crate) fn prefetch<T>(value: &T) {
         hint(size - 1);
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = value;
+    let _ = (value, bytes);
 }
 
 #[cfg(test)]
 mod tests {
-    use super::prefetch;
+    use super::{prefetch, prefetch_start};
 
     /// A hint never reads: a zero-sized value (whose address is dangling), a value that
     /// straddles lines and one of many lines are all fine, and nothing they hold changes.
@@ -57,6 +65,8 @@ mod tests {
         prefetch(&bytes[63]);
         let big = Box::new([1.5f64; 10_000]);
         prefetch(&*big);
+        prefetch_start(&*big, 100);
+        prefetch_start(&bytes, 0);
         assert!(bytes.iter().all(|&b| b == 7));
         assert!(big.iter().all(|&x| x == 1.5));
     }

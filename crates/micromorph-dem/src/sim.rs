@@ -19,7 +19,7 @@ use crate::config::{DemError, EngineConfig, KinematicBody, Wall};
 use crate::energy::{EnergyLedger, SolverStats};
 use crate::pair_ranges::{self, PairRange};
 use crate::pair_sleep;
-use crate::prefetch::prefetch;
+use crate::prefetch::{prefetch, prefetch_start};
 use crate::rng::Rng;
 use crate::timing::{Lap, PhaseTimes};
 use crate::wall_neighbours::{self, WallNeighbours};
@@ -1458,6 +1458,14 @@ impl Simulation {
         // How many pairs ahead the pair loop asks for the partner's shape, motion and load: 16
         // (about 2.5 grains) timed best of 4, 8, 16 and 24 on the settled 10k ellipsoids.
         const PREFETCH_AHEAD: usize = 16;
+        // A pair of spheres reads only the leading line of each shape (centre and radius).
+        let prefetch_shape = |e: &Ellipsoid| {
+            if SPHERES {
+                prefetch_start(e, Ellipsoid::CENTER_AND_AXES_BYTES);
+            } else {
+                prefetch(e);
+            }
+        };
         let threads = rayon::current_num_threads();
         if self
             .split
@@ -1508,8 +1516,8 @@ impl Simulation {
                         // them and the pair's history some pairs ahead (see the main loop).
                         if let Some(&ahead) = list.get(q + PREFETCH_AHEAD) {
                             let (i, j) = pairs[ahead as usize];
-                            prefetch(&shapes[i as usize]);
-                            prefetch(&shapes[j as usize]);
+                            prefetch_shape(&shapes[i as usize]);
+                            prefetch_shape(&shapes[j as usize]);
                             prefetch(&motions[i as usize]);
                             prefetch(&motions[j as usize]);
                             prefetch(&hist[ahead as usize - span.start]);
@@ -1562,7 +1570,7 @@ impl Simulation {
                     // The partner of a pair some places ahead, which is not in cache yet (the
                     // grain itself is: pairs run in grain order).
                     if let Some(&(_, ahead)) = pairs.get(p + PREFETCH_AHEAD) {
-                        prefetch(&shapes[ahead as usize]);
+                        prefetch_shape(&shapes[ahead as usize]);
                         prefetch(&motions[ahead as usize]);
                         prefetch(&masses[ahead as usize]);
                         // And its load, which the pair's force is added to (the task's slice:

@@ -64,16 +64,17 @@ pub(crate) fn near_unit_scale(n2: f64) -> Option<f64> {
 /// cached, so the contact routines never recompute it: the surface is `(x−c)ᵀ M⁻¹ (x−c) = 1`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 // 128 bytes on two whole cache lines rather than straddling three: a pair loop reads its
-// partner's shape from two line fills.
-#[repr(align(64))]
+// partner's shape from two line fills. In this order (`repr(C)` keeps it), the centre and the
+// semi-axes fill the first 48 bytes: all that a pair of spheres reads, from one line.
+#[repr(C, align(64))]
 pub struct Ellipsoid {
     center: DVec3,
-    orientation: DQuat,
     semi_axes: DVec3,
     /// Upper triangle of the world shape matrix (m²): M₀₀, M₀₁, M₀₂, M₁₁, M₁₂, M₂₂. M is
     /// symmetric bit for bit, so six numbers hold it exactly; 128 bytes per grain instead of 224
     /// keep large beds in cache (the rotation is rebuilt from the quaternion when asked for).
     shape: [f64; 6],
+    orientation: DQuat,
 }
 
 fn check_finite(field: &'static str, v: &[f64]) -> Result<(), ShapeError> {
@@ -88,6 +89,11 @@ fn check_finite(field: &'static str, v: &[f64]) -> Result<(), ShapeError> {
 }
 
 impl Ellipsoid {
+    /// How many leading bytes of an `Ellipsoid` hold its centre and semi-axes (in one cache
+    /// line): all that the closed form of two spheres and the bounding-sphere test read, so a
+    /// loop over spheres may prefetch just these.
+    pub const CENTER_AND_AXES_BYTES: usize = 48;
+
     /// An ellipsoid with centre `center` (m, world), orientation `orientation` (body to world;
     /// normalised here, so round-off away from unit length is fine) and semi-axes `semi_axes`
     /// (m, along body x, y, z).
@@ -337,6 +343,18 @@ pub fn rigid_drift_squared(from: (DVec3, DQuat), to: (DVec3, DQuat), turning: Op
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The centre and semi-axes lie in the leading bytes that `CENTER_AND_AXES_BYTES` names, and
+    /// those fit one cache line of an aligned shape.
+    #[test]
+    fn the_centre_and_semi_axes_lead_the_layout() {
+        use std::mem::{offset_of, size_of};
+        let end = |offset: usize| offset + size_of::<DVec3>();
+        let lead = end(offset_of!(Ellipsoid, center)).max(end(offset_of!(Ellipsoid, semi_axes)));
+        assert_eq!(lead, Ellipsoid::CENTER_AND_AXES_BYTES);
+        assert!(Ellipsoid::CENTER_AND_AXES_BYTES <= 64 && align_of::<Ellipsoid>() == 64);
+        assert_eq!(size_of::<Ellipsoid>(), 128);
+    }
 
     /// The quick path of `new` gives what the field-by-field checks give: the same ellipsoid
     /// or the same error, at and beyond every limit, for NaN and infinity, and for quaternions
