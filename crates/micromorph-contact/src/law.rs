@@ -335,7 +335,36 @@ pub fn evaluate(
 
 #[cfg(test)]
 mod tests {
-    use super::sin_and_versine;
+    use super::{ContactHistory, sin_and_versine, transport};
+    use glam::{DQuat, DVec3};
+
+    /// The transport is the rigid rotation of the spring that quaternions give independently:
+    /// the shortest arc from the old normal to the new one, then the twist about the new one,
+    /// for turns from 1e-6 rad to 3 rad and twists of either sign, to round-off.
+    #[test]
+    fn transport_is_the_arc_then_the_twist() {
+        let old = DVec3::new(0.3, -0.8, 0.52).normalize();
+        let along = old.any_orthonormal_vector();
+        for (k, angle) in [1e-6, 1e-3, 0.2, 1.5, 3.0].into_iter().enumerate() {
+            let axis = old.cross(DVec3::new(0.1, 0.7 * k as f64, -1.0)).normalize();
+            let n = DQuat::from_axis_angle(axis, angle) * old;
+            let xi = (along * 2e-6).rotate_axis(old, 0.4 * k as f64);
+            let history = ContactHistory {
+                tangential: xi,
+                normal: old,
+                ..Default::default()
+            };
+            for twist in [0.0, 2e-5, -0.3] {
+                let want = DQuat::from_axis_angle(n, twist) * DQuat::from_rotation_arc(old, n) * xi;
+                let got = transport(&history, n, twist);
+                // (Round-off grows as 1/(1 + c) towards a flip: both forms divide by it.)
+                assert!(
+                    (got - want).length() <= 1e-14 * xi.length() / (1.0 + old.dot(n)),
+                    "turn {angle}, twist {twist}: {got} against {want}"
+                );
+            }
+        }
+    }
 
     /// The series branch agrees with libm to round-off on both sides of its cut-off, and the
     /// versine with `2 sin²(x/2)`, which keeps its digits where `1 − cos x` cancels.
