@@ -1096,6 +1096,10 @@ impl Simulation {
         let nm = cfg.materials.len();
         let record = self.record_contacts;
 
+        // How many listed grains ahead the wall pass asks for a grain's data: with 4 (or 8) the
+        // pass's share of the step on the peer's 20k spheres fell from 0.15 to 0.11.
+        const LISTED_AHEAD: usize = 4;
+
         // 3. Per grain: walls and kinematic bodies. They read no pair result, so they go first
         // and start each grain's load; the pairs add their forces to it as they are solved.
         let ext = self.walls.len() + self.bodies.len();
@@ -1276,6 +1280,20 @@ impl Simulation {
                     for v in 0..listed.map_or(loads.len(), <[u32]>::len) {
                         let k = listed.map_or(v, |l| l[v] as usize - c0);
                         let g = c0 + k;
+                        // Listed grains lie apart (most grains are not listed), where the
+                        // hardware's prefetch does not follow: ask for the data of the one some
+                        // places ahead, as the pair loop asks for its partners.
+                        if let Some(&ahead) = listed.and_then(|l| l.get(v + LISTED_AHEAD)) {
+                            let (a, ka) = (ahead as usize, ahead as usize - c0);
+                            // (The whole shape: a wall contact reads its shape matrix.)
+                            prefetch(&shapes[a]);
+                            prefetch(&motions[a]);
+                            prefetch(&masses[a]);
+                            prefetch(&loads[ka]);
+                            for h in &hist[ka * chunk..][..chunk] {
+                                prefetch(h);
+                            }
+                        }
                         let body_force = &mut forces[k * nb..][..nb];
                         let (s, near) = wall_and_body_load(
                             g,
