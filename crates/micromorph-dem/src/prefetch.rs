@@ -5,7 +5,8 @@
 //! waits for them, because each pair's work is too long for the processor to reach the next
 //! pair's loads on its own. Asking for the partner of a pair a few places ahead hides that
 //! wait: one thread is 9 % faster on settled 10k ellipsoids and 18 % (shape and motion) plus
-//! 4 % (load) on the peer's 20k spheres (docs/performance.md, 2026-12-20).
+//! 4 % (load) on the peer's 20k spheres (docs/performance.md, 2026-12-20). The wall pass does
+//! the same for the scattered grains it lists near a wall (docs/performance.md, 2026-12-21).
 //!
 //! Stable Rust has no safe prefetch: `_mm_prefetch` is a `#[target_feature(enable = "sse")]`
 //! function, so calling it needs `unsafe` even though SSE is part of every x86-64 target. It
