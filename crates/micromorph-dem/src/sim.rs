@@ -334,11 +334,18 @@ fn prepare_grain(
     dt: f64,
     (shape, motion, mass): (&mut Ellipsoid, &mut BodyMotion, &mut f64),
 ) -> (bool, bool) {
-    let mut invalid = false;
-    *shape = Ellipsoid::new(b.position, b.orientation, a).unwrap_or_else(|_| {
-        invalid = true;
-        placeholder_shape()
-    });
+    // A sphere whose slot already holds its semi-axes (every step but the first) is moved in
+    // place, which writes only its centre and orientation: the same bits as a new shape.
+    // Other grains are built anew, without reading the old slot.
+    let built = if a.x == a.y && a.y == a.z && shape.semi_axes() == a {
+        shape.set_pose(b.position, b.orientation)
+    } else {
+        Ellipsoid::new(b.position, b.orientation, a).map(|e| *shape = e)
+    };
+    let invalid = built.is_err();
+    if invalid {
+        *shape = placeholder_shape();
+    }
     let moved = reference.is_some_and(|r| verlet.moved_beyond_skin(b.position, r));
     *motion = BodyMotion {
         centre: b.position,

@@ -195,7 +195,23 @@ impl Ellipsoid {
     }
 
     /// Moves the body to a new pose (centre in m, orientation body to world, renormalised).
+    /// The result is [`Ellipsoid::new`]'s for the new pose, to the bit; on an error the body is
+    /// left as it was.
+    #[inline]
     pub fn set_pose(&mut self, center: DVec3, orientation: DQuat) -> Result<(), ShapeError> {
+        // A sphere's shape matrix does not turn with it: only the centre and the orientation
+        // change, and the rest of the body (its second cache line but the orientation) is
+        // neither rebuilt nor rewritten. A DEM moves every grain every step; for spheres this
+        // made the integration pass a fifth cheaper (docs/performance.md). The checks are
+        // those of `new`'s common case; anything else takes `new`.
+        if self.is_sphere()
+            && let Some(scale) = near_unit_scale(orientation.length_squared())
+            && center.abs().cmple(DVec3::splat(MAX_LENGTH)).all()
+        {
+            self.center = center;
+            self.orientation = orientation * scale;
+            return Ok(());
+        }
         *self = Self::new(center, orientation, self.semi_axes)?;
         Ok(())
     }
@@ -401,6 +417,56 @@ mod tests {
             }
         }
         assert!(accepted > 100, "only {accepted} accepted");
+    }
+
+    /// `set_pose` gives what `new` gives for the new pose, to the bit, or the same error with
+    /// the body left as it was: for a sphere (moved in place) and an ellipsoid (rebuilt), from
+    /// a pose of its own, to centres and quaternions near and past every limit.
+    #[test]
+    fn set_pose_is_new_to_the_bit() {
+        let q = DQuat::from_euler(glam::EulerRot::ZYX, 0.3, -0.7, 1.1);
+        let p = DQuat::from_euler(glam::EulerRot::ZYX, -1.2, 0.4, 2.0);
+        let quats = [
+            p,
+            p * (1.0 - 3e-9),
+            p * (1.0 + 1e-8),
+            p * 2.0,
+            p * 0.0,
+            p * f64::NAN,
+        ];
+        let coordinates = [
+            0.7,
+            -MAX_LENGTH,
+            MAX_LENGTH * 1.001,
+            f64::INFINITY,
+            f64::NAN,
+        ];
+        let mut moved = 0;
+        for axes in [DVec3::splat(2e-3), DVec3::new(3.0, 2.0, 1.0)] {
+            let start = Ellipsoid::new(DVec3::new(1.0, -2.0, 0.5), q, axes).unwrap();
+            for &to_q in &quats {
+                for &x in &coordinates {
+                    let to_c = DVec3::new(x, 0.25, -4.0);
+                    let mut e = start;
+                    let result = e.set_pose(to_c, to_q);
+                    let want = Ellipsoid::new(to_c, to_q, axes);
+                    assert_eq!(
+                        format!("{result:?}"),
+                        format!("{:?}", want.as_ref().map(|_| ()))
+                    );
+                    match want {
+                        // (`==` on every field: the same bits for these finite values.)
+                        Ok(want) => {
+                            assert_eq!(e, want, "{axes} to {to_c} {to_q}");
+                            moved += 1;
+                        }
+                        Err(_) => assert_eq!(e, start, "a failed move changed the body"),
+                    }
+                }
+            }
+        }
+        // Two shapes, four quaternions that normalise (two on the quick path), two centres.
+        assert_eq!(moved, 2 * 4 * 2, "the cases accepted");
     }
 
     fn body() -> Ellipsoid {
