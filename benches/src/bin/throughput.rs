@@ -10,7 +10,7 @@
 //! way; docs/accuracy.md). `--settled` times
 //! a deposited bed instead of the lattice (built once, cached under `target/beds/`). Contact
 //! records are written on one step in 100, as by a run that samples every 100 steps;
-//! `--records` writes them on every step. Each scene is a dense, axis-aligned
+//! `--records` writes them on every step (the peer bed too). Each scene is a dense, axis-aligned
 //! lattice of touching grains in an open box under gravity — every grain has its face neighbours
 //! in contact, so the cost per particle-step is the contact kernel plus the per-particle work, as
 //! in a settled bed. It ends with one line per scene:
@@ -355,6 +355,7 @@ fn main() {
         }
     };
     let settled_beds = args.iter().any(|a| a == "--settled");
+    let all_records = args.iter().any(|a| a == "--records");
     if let Some(path) = get("--peer-bed") {
         let t: usize = get("--threads").map_or(1, |s| s.parse().expect("--threads T"));
         let steps: usize = get("--steps").map_or(2000, |s| s.parse().expect("--steps S"));
@@ -366,7 +367,7 @@ fn main() {
             let mut sim = peer_bed(&path);
             let n = sim.grains().len();
             // The peer's 200 untimed warm-up steps.
-            let run = timed(&mut sim, 200, steps, false);
+            let run = timed(&mut sim, 200, steps, all_records);
             let pairs = run.grain_contacts;
             let max_speed = sim
                 .grains()
@@ -384,7 +385,6 @@ fn main() {
         });
         return;
     }
-    let all_records = args.iter().any(|a| a == "--records");
     // The table of docs/performance.md, printed at the end.
     let mut table = vec![
         "| scene | N | threads | particle-steps/s | per core | contacts / grain | candidates / grain | narrow ns / pair | narrow ns / contact | shapes | broadphase | narrow | grains | reduce | integrate |".to_string(),
