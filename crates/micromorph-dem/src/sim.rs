@@ -106,14 +106,6 @@ fn holds_contact(h: &ContactHistory) -> bool {
     h.normal != DVec3::ZERO || h.stiffness != 0.0
 }
 
-/// Empties a record slot, writing only when it holds a record (see [`reset`]).
-#[inline(always)]
-fn clear(slot: &mut Option<ContactRecord>) {
-    if slot.is_some() {
-        *slot = None;
-    }
-}
-
 /// Result of one pair in the narrow phase.
 #[derive(Clone, Copy, Debug, Default)]
 struct PairResult {
@@ -378,7 +370,6 @@ struct Scratch {
     loads: Vec<GrainLoad>,
     /// Force of each grain on each kinematic body (`bodies.len()` per grain, at least one slot).
     body_force: Vec<DVec3>,
-    ext_records: Vec<Option<ContactRecord>>,
     /// The next step's [`prepare`], done by the integration pass of the last step while it
     /// held each body, for the time step it was done at (`None` once anything it read may
     /// have changed).
@@ -1122,9 +1113,6 @@ impl Simulation {
             .map(|k| self.pair_parameters(k / nm, k % nm, cfg.wall_friction))
             .collect();
         let skin = cfg.skin;
-        // On recorded steps every slot is written below (Some or None), so the buffer is only
-        // resized, not cleared; other steps leave it untouched.
-        scratch.ext_records.resize(n * chunk, None);
         // Kept out of `GrainSums` (most beds have no kinematic body): one slot per grain and
         // body, and one unused slot per grain without bodies so the chunks line up.
         let nb = bodies.len().max(1);
@@ -1136,7 +1124,7 @@ impl Simulation {
         let wall_and_body_load = |g: usize,
                                   touched: &mut bool,
                                   hist: &mut [ContactHistory],
-                                  recs: &mut [Option<ContactRecord>],
+                                  recs: &mut Vec<ContactRecord>,
                                   body_force: &mut [DVec3]| {
             let mut s = GrainSums::default();
             let mut near = false;
@@ -1151,13 +1139,10 @@ impl Simulation {
                          params: &PairParameters,
                          h: &mut ContactHistory,
                          partner: Partner,
-                         slot: &mut Option<ContactRecord>,
+                         recs: &mut Vec<ContactRecord>,
                          s: &mut GrainSums| {
                 if !geom.overlaps() {
                     reset(h);
-                    if record {
-                        clear(slot);
-                    }
                     return None;
                 }
                 let rel = RelativeMotion::new(geom.point, geom.normal, h, me, &other, elapsed);
@@ -1175,10 +1160,9 @@ impl Simulation {
                 s.elastic += r.elastic_energy;
                 s.dissipated += r.dissipated;
                 s.depth_ratio = s.depth_ratio.max(geom.depth / shape.min_semi_axis());
-                // (Only recorded steps touch the records: another step would pull a slot's cache
-                // line in for nothing.)
+                // A recorded step lists the contact, in grain order and then wall and body order.
                 if record {
-                    *slot = Some(ContactRecord {
+                    recs.push(ContactRecord {
                         grain: g as u32,
                         partner,
                         point: geom.point,
@@ -1201,9 +1185,6 @@ impl Simulation {
                     if was_touched {
                         reset(&mut hist[w]);
                     }
-                    if record {
-                        clear(&mut recs[w]);
-                    }
                     continue;
                 }
                 let geom = ellipsoid_plane(shape, &wall.plane);
@@ -1215,7 +1196,7 @@ impl Simulation {
                     params,
                     &mut hist[w],
                     Partner::Wall(w as u16),
-                    &mut recs[w],
+                    recs,
                     &mut s,
                 );
                 now_touched |= holds_contact(&hist[w]);
@@ -1228,9 +1209,6 @@ impl Simulation {
                 if distance_squared > reach * reach {
                     if was_touched {
                         reset(h);
-                    }
-                    if record {
-                        clear(&mut recs[walls.len() + b]);
                     }
                     continue;
                 }
@@ -1245,7 +1223,7 @@ impl Simulation {
                     params,
                     h,
                     Partner::Body(b as u16),
-                    &mut recs[walls.len() + b],
+                    recs,
                     &mut s,
                 ) {
                     body_force[b] = on_body;
@@ -1261,24 +1239,23 @@ impl Simulation {
         // which the pairs add to below. The chunks are combined in order below: the same bits
         // for any thread count. A full pass visits every grain and lists those near a wall or
         // body; with `only`, a pass visits just the listed grains and zeroes the others' loads
-        // (nothing else of theirs would change: the same bits).
+        // (nothing else of theirs would change: the same bits). On a recorded step each chunk
+        // also lists its contacts, in grain order (walls, then bodies, for each grain).
         let grain_pass = |loads: &mut [GrainLoad],
                           touched: &mut [bool],
                           hist: &mut [ContactHistory],
-                          recs: &mut [Option<ContactRecord>],
                           forces: &mut [DVec3],
                           only: Option<&WallNeighbours>|
-         -> Vec<(GrainTotals, Vec<u32>)> {
+         -> Vec<(GrainTotals, (Vec<u32>, Vec<ContactRecord>))> {
             loads
                 .par_chunks_mut(GRAIN_CHUNK)
                 .zip(touched.par_chunks_mut(GRAIN_CHUNK))
                 .zip(hist.par_chunks_mut(GRAIN_CHUNK * chunk))
-                .zip(recs.par_chunks_mut(GRAIN_CHUNK * chunk))
                 .zip(forces.par_chunks_mut(GRAIN_CHUNK * nb))
                 .enumerate()
-                .map(|(c, ((((loads, touched), hist), recs), forces))| {
+                .map(|(c, (((loads, touched), hist), forces))| {
                     let mut t = GrainTotals::default();
-                    let mut near_list = Vec::new();
+                    let (mut near_list, mut recs) = (Vec::new(), Vec::new());
                     let c0 = c * GRAIN_CHUNK;
                     let listed = only.map(|near| near.chunk(c));
                     if listed.is_some() {
@@ -1306,7 +1283,7 @@ impl Simulation {
                             g,
                             &mut touched[k],
                             &mut hist[k * chunk..][..chunk],
-                            &mut recs[k * chunk..][..chunk],
+                            &mut recs,
                             body_force,
                         );
                         if near && only.is_none() {
@@ -1326,26 +1303,27 @@ impl Simulation {
                             t.worst = (s.depth_ratio, g);
                         }
                     }
-                    (t, near_list)
+                    (t, (near_list, recs))
                 })
                 .collect()
         };
         scratch.loads.resize(n, GrainLoad::default());
-        // A recorded step writes every grain's record slots, so it is a full pass too.
+        // (A recorded step can visit only the listed grains too: the others have no contact
+        // to record.)
         let near_walls = scratch
             .near_walls
             .take()
-            .filter(|near| !rebuild && !record && near.covers(n, skin, walls, bodies));
-        let (totals, lists): (Vec<GrainTotals>, Vec<Vec<u32>>) = grain_pass(
-            &mut scratch.loads,
-            &mut self.ext_touched,
-            &mut self.ext_hist,
-            &mut scratch.ext_records,
-            &mut scratch.body_force,
-            near_walls.as_ref(),
-        )
-        .into_iter()
-        .unzip();
+            .filter(|near| !rebuild && near.covers(n, skin, walls, bodies));
+        let (totals, (lists, wall_records)): (Vec<GrainTotals>, (Vec<Vec<u32>>, Vec<_>)) =
+            grain_pass(
+                &mut scratch.loads,
+                &mut self.ext_touched,
+                &mut self.ext_hist,
+                &mut scratch.body_force,
+                near_walls.as_ref(),
+            )
+            .into_iter()
+            .unzip();
         scratch.near_walls =
             near_walls.or_else(|| Some(WallNeighbours::new(lists, n, skin, walls, bodies)));
         times.grains += clock.lap();
@@ -1746,7 +1724,7 @@ impl Simulation {
             }
         }
         if record {
-            self.records.extend(scratch.ext_records.iter().flatten());
+            self.records.extend(wall_records.into_iter().flatten());
         }
         self.body_forces = body_forces;
 

@@ -244,19 +244,22 @@ fn contact_records_change_nothing_but_the_records() {
     assert_eq!(a.contacts(), b.contacts());
 }
 
-/// Steps `sim` `steps` times in two copies: one records its contacts, which makes each step's
-/// wall and body pass visit every grain; the other does not, so its passes between pair-list
-/// builds visit only the grains listed near a wall or body. Both must agree to the bit.
-/// Returns the wall and body contacts of the recording copy, summed over its steps.
+/// Steps `sim` `steps` times in two copies, both recording their contacts. One is touched
+/// through `grains_mut` before every step, which makes each of its wall and body passes visit
+/// every grain; the other's passes between pair-list builds visit only the grains listed near
+/// a wall or body. Both must agree to the bit, in their state and in every step's records.
+/// Returns the wall and body contacts, summed over the steps.
 fn assert_sparse_wall_passes_agree(sim: Simulation, steps: usize) -> usize {
     let mut full = sim.clone();
     full.set_record_contacts(true);
     let mut sparse = sim;
-    sparse.set_record_contacts(false);
+    sparse.set_record_contacts(true);
     let mut external = 0;
     for _ in 0..steps {
+        full.grains_mut();
         full.step().unwrap();
         sparse.step().unwrap();
+        assert_eq!(full.contacts(), sparse.contacts(), "the records differ");
         external += full
             .contacts()
             .iter()
