@@ -203,6 +203,10 @@ struct GrainTotals {
     worst: (f64, usize),
 }
 
+/// What one chunk of the wall and body pass gives: its totals, the grains it found near a wall
+/// or body (on a full pass) and its contact records (on a recorded step), in grain order.
+type WallChunk = (GrainTotals, (Vec<u32>, Vec<ContactRecord>));
+
 /// How the narrow phase splits the pair list between its tasks (`pair_ranges`), kept from
 /// step to step: it depends only on the pair list, the number of grains and the thread count.
 #[derive(Clone, Debug)]
@@ -1246,7 +1250,7 @@ impl Simulation {
                           hist: &mut [ContactHistory],
                           forces: &mut [DVec3],
                           only: Option<&WallNeighbours>|
-         -> Vec<(GrainTotals, (Vec<u32>, Vec<ContactRecord>))> {
+         -> Vec<WallChunk> {
             loads
                 .par_chunks_mut(GRAIN_CHUNK)
                 .zip(touched.par_chunks_mut(GRAIN_CHUNK))
