@@ -370,7 +370,12 @@ struct Scratch {
     /// Results of the pairs that cross between the narrow phase's tasks, by pair index
     /// (only those entries are written and read).
     results: Vec<PairResult>,
-    pair_records: Vec<Option<ContactRecord>>,
+    /// On a recorded step, the record (or none) of each crossing pair, by its place in the
+    /// split's list of them.
+    crossing_records: Vec<Option<ContactRecord>>,
+    /// On a recorded step, each narrow-phase task's contact records, in pair order (kept so
+    /// their room is reused: a recorded step of 20k spheres lists 6 MB of them).
+    task_records: Vec<Vec<ContactRecord>>,
     loads: Vec<GrainLoad>,
     /// Force of each grain on each kinematic body (`bodies.len()` per grain, at least one slot).
     body_force: Vec<DVec3>,
@@ -1491,11 +1496,11 @@ impl Simulation {
             ranges, crossing, ..
         } = self.split.as_ref().expect("just set");
         if record {
-            scratch.pair_records.clear();
-            scratch.pair_records.resize(pairs.len(), None);
+            scratch.crossing_records.resize(crossing.len(), None);
         }
-        // First the crossing pairs, each solved in place (history, record, result at its pair
-        // index), in equal pieces of the list of them, spread over the threads.
+        // First the crossing pairs, each solved in place (history and result at its pair index,
+        // record at its place in the list), in equal pieces of the list, spread over the
+        // threads.
         let pieces = pair_ranges::pieces(crossing.len(), threads);
         if !pieces.is_empty() {
             scratch.results.resize(pairs.len(), PairResult::default());
@@ -1508,7 +1513,11 @@ impl Simulation {
             };
             let hist = pair_ranges::split_spans(&mut self.pair_hist, spans());
             let res = pair_ranges::split_spans(&mut scratch.results, spans());
-            let mut recs = pair_ranges::split_spans_if(record, &mut scratch.pair_records, spans());
+            let mut recs = pair_ranges::split_spans_if(
+                record,
+                &mut scratch.crossing_records,
+                pieces.iter().cloned(),
+            );
             pieces
                 .par_iter()
                 .zip(spans().collect::<Vec<_>>())
@@ -1530,19 +1539,29 @@ impl Simulation {
                             prefetch(&hist[ahead as usize - span.start]);
                         }
                         let (p, k) = (p as usize, p as usize - span.start);
-                        let rec = recs.as_deref_mut().map(|r| &mut r[k]);
+                        // (Every slot is written: a pair out of contact leaves none.)
+                        let rec = recs.as_deref_mut().map(|r| {
+                            r[q] = None;
+                            &mut r[q]
+                        });
                         res[k] = solve(&pairs[p], &mut hist[k], rec);
                     }
                 });
         }
         let results = &scratch.results;
+        let crossing_records = &scratch.crossing_records;
         let (start, adjacency) = (&self.adjacency_start, &self.adjacency);
+        // A task's pairs, solved in order; on a recorded step it lists their contacts in pair
+        // order, a crossing pair's taken from the pass above.
         let range_of_pairs = |range: &PairRange,
                               loads: &mut [GrainLoad],
                               hist: &mut [ContactHistory],
-                              mut recs: Option<&mut [Option<ContactRecord>]>|
+                              records: &mut Vec<ContactRecord>|
          -> (Vec<SummaryPiece>, Option<usize>) {
             let g0 = range.grains.start;
+            records.clear();
+            // The place in the list of crossing pairs of the next one met.
+            let mut next_crossing = crossing.partition_point(|&c| (c as usize) < range.pairs.start);
             // First the pairs from earlier blocks, which lead each grain's CSR order.
             if g0 > 0 {
                 for g in range.grains.clone() {
@@ -1570,7 +1589,6 @@ impl Simulation {
                 let b = (a - a % PAIR_CHUNK + PAIR_CHUNK).min(end);
                 let starts_chunk = a.is_multiple_of(PAIR_CHUNK);
                 let (mut sum, mut rest) = (PairSummary::default(), Vec::new());
-                let mut piece_recs = recs.as_deref_mut().map(|r| &mut r[a - first..b - first]);
                 let piece = pairs[a..b].iter().zip(&mut hist[a - first..b - first]);
                 for (k, (pair, h)) in piece.enumerate() {
                     let p = a + k;
@@ -1590,9 +1608,18 @@ impl Simulation {
                     }
                     let crosses = range.crosses(*pair);
                     let r = if crosses {
+                        if record {
+                            records.extend(crossing_records[next_crossing]);
+                        }
+                        next_crossing += 1;
                         results[p]
+                    } else if record {
+                        let mut rec = None;
+                        let r = solve(pair, h, Some(&mut rec));
+                        records.extend(rec);
+                        r
                     } else {
-                        solve(pair, h, piece_recs.as_deref_mut().map(|r| &mut r[k]))
+                        solve(pair, h, None)
                     };
                     if r.force2 != DVec3::ZERO {
                         let (i, j) = (pair.0 as usize, pair.1 as usize);
@@ -1627,22 +1654,18 @@ impl Simulation {
             pair_ranges::split_spans(&mut scratch.loads, ranges.iter().map(|r| r.grains.clone()));
         let hist =
             pair_ranges::split_spans(&mut self.pair_hist, ranges.iter().map(|r| r.pairs.clone()));
-        let recs = pair_ranges::split_spans_if(
-            record,
-            &mut scratch.pair_records,
-            ranges.iter().map(|r| r.pairs.clone()),
-        );
+        scratch.task_records.resize_with(ranges.len(), Vec::new);
         let tasks: Vec<_> = ranges
             .iter()
             .zip(loads)
             .zip(hist)
-            .zip(recs)
+            .zip(&mut scratch.task_records)
             .map(|(((r, l), h), rec)| (r, l, h, rec))
             .collect();
         let (pieces, non_finite): (Vec<Vec<SummaryPiece>>, Vec<Option<usize>>) = tasks
             .into_par_iter()
             .with_max_len(1)
-            .map(|(r, loads, hist, recs)| range_of_pairs(r, loads, hist, recs))
+            .map(|(r, loads, hist, records)| range_of_pairs(r, loads, hist, records))
             .unzip();
         // The tasks' ranges follow the grain order: the first one found is the lowest index.
         let non_finite = non_finite.into_iter().flatten().next();
@@ -1708,14 +1731,20 @@ impl Simulation {
             )));
         }
 
-        // 6. Records (in pair order, collected in parallel), statistics, contact energies.
+        // 6. Records (the pairs' in pair order, then the walls' and bodies' in grain order),
+        // statistics, contact energies.
         self.stats.merge(&pair_total.stats);
         let mut elastic = pair_total.elastic;
         let mut dissipated = pair_total.dissipated;
+        // The first task's list becomes the records (its room and the old records' trade places),
+        // and the others' are appended: on one thread nothing is copied.
         self.records.clear();
         if record {
-            self.records
-                .par_extend(scratch.pair_records.par_iter().filter_map(|r| *r));
+            let (first, others) = scratch.task_records.split_at_mut(1);
+            std::mem::swap(&mut self.records, &mut first[0]);
+            for list in others {
+                self.records.extend_from_slice(list);
+            }
         }
         let mut power = 0.0;
         let mut body_forces = vec![DVec3::ZERO; bodies.len()];
