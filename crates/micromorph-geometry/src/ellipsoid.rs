@@ -378,14 +378,7 @@ mod tests {
     #[test]
     fn the_quick_path_of_new_agrees_with_the_checks() {
         let q = DQuat::from_euler(glam::EulerRot::ZYX, 0.3, -0.7, 1.1);
-        let quats = [
-            q,
-            q * (1.0 + 4e-9),
-            q * (1.0 + 1e-8),
-            q * 3.0,
-            q * 0.0,
-            q * f64::NAN,
-        ];
+        let quats = near_and_far_from_unit(q);
         let values = [
             0.0,
             -2.5,
@@ -419,21 +412,26 @@ mod tests {
         assert!(accepted > 100, "only {accepted} accepted");
     }
 
+    /// The unit `q` scaled to lengths on the quick path of `new` (within 1e-8 of one), just off
+    /// it, far from it, to zero and to NaN.
+    fn near_and_far_from_unit(q: DQuat) -> [DQuat; 6] {
+        [
+            q,
+            q * (1.0 + 4e-9),
+            q * (1.0 + 1e-8),
+            q * 3.0,
+            q * 0.0,
+            q * f64::NAN,
+        ]
+    }
+
     /// `set_pose` gives what `new` gives for the new pose, to the bit, or the same error with
     /// the body left as it was: for a sphere (moved in place) and an ellipsoid (rebuilt), from
     /// a pose of its own, to centres and quaternions near and past every limit.
     #[test]
     fn set_pose_is_new_to_the_bit() {
         let q = DQuat::from_euler(glam::EulerRot::ZYX, 0.3, -0.7, 1.1);
-        let p = DQuat::from_euler(glam::EulerRot::ZYX, -1.2, 0.4, 2.0);
-        let quats = [
-            p,
-            p * (1.0 - 3e-9),
-            p * (1.0 + 1e-8),
-            p * 2.0,
-            p * 0.0,
-            p * f64::NAN,
-        ];
+        let quats = near_and_far_from_unit(DQuat::from_euler(glam::EulerRot::ZYX, -1.2, 0.4, 2.0));
         let coordinates = [
             0.7,
             -MAX_LENGTH,
