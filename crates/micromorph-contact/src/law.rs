@@ -41,10 +41,9 @@ pub struct ContactHistory {
 /// The motion of one body as a contact law needs it (SI units, world frame). Leapfrog keeps
 /// velocities at half steps: the tangential spring integrates the mid-step velocity over the
 /// step, while the dashpot needs the velocity at the current time.
+/// (120 bytes: a DEM engine's array of them may pad each to two cache lines, as micromorph's
+/// does with the grain's bounding radius in the spare bytes.)
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-// 120 bytes padded to two whole cache lines: a pair loop reading its partner's motion fills two
-// lines, never three.
-#[repr(align(64))]
 pub struct BodyMotion {
     /// Centre of mass now (m).
     pub centre: DVec3,

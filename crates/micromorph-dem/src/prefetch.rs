@@ -34,7 +34,11 @@ pub(crate) fn prefetch_start<T>(value: &T, bytes: usize) {
         let size = bytes.min(size_of::<T>()).max(1);
         // Points at most a line apart from the first byte to the last touch every line the
         // value spans; their number is a constant, so the loop unrolls (the last line may be
-        // asked for twice, which costs one instruction).
+        // asked for twice, which costs one instruction). A value that starts a line (its
+        // alignment is a whole line) or cannot straddle one (no larger than its alignment,
+        // which divides the line: an f64) needs no hint at its last byte.
+        let align = align_of::<T>();
+        let exact = align.is_multiple_of(LINE) || (size <= align && LINE.is_multiple_of(align));
         let hint = |offset: usize| {
             // SAFETY: `_mm_prefetch` only needs SSE, which every x86-64 target has; a prefetch
             // never faults and writes nothing, whatever the address.
@@ -46,7 +50,9 @@ pub(crate) fn prefetch_start<T>(value: &T, bytes: usize) {
         for line in 0..size.div_ceil(LINE) {
             hint(line * LINE);
         }
-        hint(size - 1);
+        if !exact {
+            hint(size - 1);
+        }
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = (value, bytes);

@@ -7,9 +7,9 @@ use micromorph_contact::{
     torque_about,
 };
 use micromorph_geometry::{
-    ContactStatus, Ellipsoid, bounding_sphere_gap, bounding_spheres_apart, ellipsoid_ellipsoid,
+    ContactStatus, Ellipsoid, bounding_sphere_gap, ellipsoid_ellipsoid,
     ellipsoid_ellipsoid_without_tensors, ellipsoid_plane, rigid_drift_squared, separated_along,
-    separation_along, sphere_pair_without_tensors,
+    separation_along, sphere_sphere_without_tensors, spheres_apart,
 };
 use micromorph_integrator::{InverseInertia, RigidBody};
 use rayon::prelude::*;
@@ -19,7 +19,7 @@ use crate::config::{DemError, EngineConfig, KinematicBody, Wall};
 use crate::energy::{EnergyLedger, SolverStats};
 use crate::pair_ranges::{self, PairRange};
 use crate::pair_sleep;
-use crate::prefetch::{prefetch, prefetch_start};
+use crate::prefetch::prefetch;
 use crate::rng::Rng;
 use crate::timing::{Lap, PhaseTimes};
 use crate::wall_neighbours::{self, WallNeighbours};
@@ -110,6 +110,8 @@ fn holds_contact(h: &ContactHistory) -> bool {
 #[derive(Clone, Copy, Debug, Default)]
 struct PairResult {
     force2: DVec3,
+    /// `|force2|` (N).
+    force_magnitude: f64,
     point: DVec3,
     elastic: f64,
     dissipated: f64,
@@ -123,6 +125,8 @@ struct PairSummary {
     stats: SolverStats,
     elastic: f64,
     dissipated: f64,
+    /// The sum of the pairs' force magnitudes (N), each counted once.
+    force_magnitudes: f64,
     /// Deepest overlap ratio and its pair index.
     worst: (f64, usize),
 }
@@ -136,6 +140,7 @@ impl PairSummary {
         }
         self.elastic += r.elastic;
         self.dissipated += r.dissipated;
+        self.force_magnitudes += r.force_magnitude;
         if r.depth_ratio > self.worst.0 {
             self.worst = (r.depth_ratio, p);
         }
@@ -152,13 +157,14 @@ enum SummaryPiece {
     Continue(Vec<(usize, PairResult)>),
 }
 
-/// Force and torque on one grain (N, N m, world), what the integrator reads, and the sum of
-/// its contact forces' magnitudes (N, for the unbalanced-force ratio).
+/// Force and torque on one grain (N, N m, world): what the integrator reads. (The sum of the
+/// force magnitudes the unbalanced-force ratio needs is kept per pair and per wall contact, not
+/// per grain: a pair's force counts for both its grains, so it is one root per pair instead of
+/// two, and the pair loop reads and writes 48 bytes of its partner's load instead of 56.)
 #[derive(Clone, Copy, Debug, Default)]
 struct GrainLoad {
     force: DVec3,
     torque: DVec3,
-    contact_force_sum: f64,
 }
 
 impl GrainLoad {
@@ -170,7 +176,42 @@ impl GrainLoad {
     fn add(&mut self, f: DVec3, point: DVec3, centre: DVec3) {
         self.force += f;
         self.torque += torque_about(point, centre, f);
-        self.contact_force_sum += f.length();
+    }
+}
+
+/// What the pair loop reads of a grain besides its shape: its motion, and in the spare bytes of
+/// the motion's second cache line its bounding radius (m). A pair of spheres reads nothing else
+/// of its grains, one line fewer per partner than with the shape's leading line (cachegrind:
+/// 5 % fewer L2 misses on the peer's 20k spheres); a pair out of reach is rejected from it too.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(64))]
+struct GrainMotion {
+    motion: BodyMotion,
+    /// `Ellipsoid::bounding_radius` of the grain's shape (m): a sphere's radius.
+    bounding_radius: f64,
+}
+
+impl GrainMotion {
+    /// `bounding_spheres_apart` of the two grains' shapes, from their motions: the same bits.
+    #[inline(always)]
+    fn bounding_spheres_apart(&self, other: &GrainMotion) -> bool {
+        spheres_apart(
+            self.motion.centre,
+            self.bounding_radius,
+            other.motion.centre,
+            other.bounding_radius,
+        )
+    }
+
+    /// `sphere_pair_without_tensors` of two spheres, from their motions: the same bits.
+    #[inline(always)]
+    fn sphere_pair(&self, other: &GrainMotion) -> micromorph_geometry::ContactGeometry {
+        sphere_sphere_without_tensors(
+            self.motion.centre,
+            self.bounding_radius,
+            other.motion.centre,
+            other.bounding_radius,
+        )
     }
 }
 
@@ -179,8 +220,8 @@ impl GrainLoad {
 const GRAIN_CHUNK: usize = 1024;
 
 /// What one grain's wall and kinematic-body contacts add up to in a step: the start of its load
-/// (force, torque, sum of force magnitudes) and its shares of the step's totals (contact
-/// energies, power on kinematic bodies, its deepest wall or body overlap as a ratio of its
+/// (force, torque) and its shares of the step's totals (contact energies, power on kinematic
+/// bodies, the sum of the force magnitudes, its deepest wall or body overlap as a ratio of its
 /// minor semi-axis). Its pair contacts' energies are summed per pair chunk instead.
 #[derive(Clone, Copy, Debug, Default)]
 struct GrainSums {
@@ -189,9 +230,12 @@ struct GrainSums {
     dissipated: f64,
     power: f64,
     depth_ratio: f64,
+    /// The sum of the contacts' force magnitudes (N).
+    force_magnitudes: f64,
 }
 
-/// What one chunk of grains' wall and body contacts add up to (energies, power, body forces)
+/// What one chunk of grains' wall and body contacts add up to (energies, power, force
+/// magnitudes, body forces)
 /// and what the watchdog needs from them: the deepest wall or body overlap (ratio, grain; ties
 /// to the lower index).
 #[derive(Clone, Copy, Debug, Default)]
@@ -199,6 +243,7 @@ struct GrainTotals {
     elastic: f64,
     dissipated: f64,
     power: f64,
+    force_magnitudes: f64,
     body_force: [DVec3; MAX_KINEMATIC],
     worst: (f64, usize),
 }
@@ -219,10 +264,10 @@ struct NarrowSplit {
 }
 
 /// What one chunk of the integration pass found: its sums (kinetic, rotational, damping and
-/// gravitational energy terms, then the two unbalanced-force terms), whether some grain cannot
+/// gravitational energy terms, then the unbalanced-force numerator), whether some grain cannot
 /// be a shape, whether some grain moved beyond the skin, and the largest square of the grains'
 /// rigid support drifts (`micromorph_geometry::rigid_drift_squared`).
-type IntegratedChunk = ([f64; 6], bool, bool, f64);
+type IntegratedChunk = ([f64; 5], bool, bool, f64);
 
 /// What [`prepare`] found.
 #[derive(Clone, Copy, Debug)]
@@ -328,7 +373,7 @@ fn prepare_grain(
     reference: Option<DVec3>,
     verlet: &VerletList,
     dt: f64,
-    (shape, motion, mass): (&mut Ellipsoid, &mut BodyMotion, &mut f64),
+    (shape, motion, mass): (&mut Ellipsoid, &mut GrainMotion, &mut f64),
 ) -> (bool, bool) {
     // A sphere whose slot already holds its semi-axes (every step but the first) is moved in
     // place, which writes only its centre and orientation: the same bits as a new shape.
@@ -343,12 +388,15 @@ fn prepare_grain(
         *shape = placeholder_shape();
     }
     let moved = reference.is_some_and(|r| verlet.moved_beyond_skin(b.position, r));
-    *motion = BodyMotion {
-        centre: b.position,
-        velocity_half: b.velocity,
-        angular_velocity_half: b.angular_velocity,
-        velocity: b.velocity_now(dt),
-        angular_velocity: b.angular_velocity_now_with(inverse, dt),
+    *motion = GrainMotion {
+        motion: BodyMotion {
+            centre: b.position,
+            velocity_half: b.velocity,
+            angular_velocity_half: b.angular_velocity,
+            velocity: b.velocity_now(dt),
+            angular_velocity: b.angular_velocity_now_with(inverse, dt),
+        },
+        bounding_radius: a.max_element(),
     };
     *mass = b.mass;
     (invalid, moved)
@@ -365,7 +413,7 @@ fn placeholder_shape() -> Ellipsoid {
 struct Scratch {
     shapes: Vec<Ellipsoid>,
     positions: Vec<DVec3>,
-    motions: Vec<BodyMotion>,
+    motions: Vec<GrainMotion>,
     masses: Vec<f64>,
     /// Results of the pairs that cross between the narrow phase's tasks, by pair index
     /// (only those entries are written and read).
@@ -392,7 +440,7 @@ impl Scratch {
     /// Sizes the buffers [`prepare`] writes for `n` grains.
     fn resize_prepared(&mut self, n: usize) {
         self.shapes.resize(n, placeholder_shape());
-        self.motions.resize(n, BodyMotion::default());
+        self.motions.resize(n, GrainMotion::default());
         self.masses.resize(n, 0.0);
     }
 }
@@ -1141,8 +1189,13 @@ impl Simulation {
                 body_force.fill(DVec3::ZERO);
             }
             let shape = &shapes[g];
-            let me = &motions[g];
+            let me = &motions[g].motion;
             let mass = masses[g];
+            // The grain's row of the parameter table. A bed of one material, the common case,
+            // does not read it: the material array is the one thing of the grain's not fetched
+            // ahead, and the read missed the cache on every wall contact (perf: a tenth of the
+            // pass's samples on the peer's spheres).
+            let row = || if nm == 1 { 0 } else { grains.material[g] * nm };
             let apply = |geom: micromorph_geometry::ContactGeometry,
                          other: BodyMotion,
                          params: &PairParameters,
@@ -1166,6 +1219,7 @@ impl Simulation {
                 );
                 let f = -r.force;
                 s.load.add(f, geom.point, me.centre);
+                s.force_magnitudes += f.length();
                 s.elastic += r.elastic_energy;
                 s.dissipated += r.dissipated;
                 s.depth_ratio = s.depth_ratio.max(geom.depth / shape.min_semi_axis());
@@ -1197,7 +1251,7 @@ impl Simulation {
                     continue;
                 }
                 let geom = ellipsoid_plane(shape, &wall.plane);
-                let params = &wall_params[grains.material[g] * nm + wall.material];
+                let params = &wall_params[row() + wall.material];
                 let still = BodyMotion::steady(geom.point2, DVec3::ZERO, DVec3::ZERO);
                 apply(
                     geom,
@@ -1224,7 +1278,7 @@ impl Simulation {
                 let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
                 let geom =
                     ellipsoid_ellipsoid_without_tensors(shape, &body_shapes[b], warm, &cfg.solver);
-                let params = &wall_params[grains.material[g] * nm + body.material];
+                let params = &wall_params[row() + body.material];
                 let moving = BodyMotion::steady(body.position, body.velocity, DVec3::ZERO);
                 if let Some(on_body) = apply(
                     geom,
@@ -1302,6 +1356,7 @@ impl Simulation {
                         t.elastic += s.elastic;
                         t.dissipated += s.dissipated;
                         t.power += s.power;
+                        t.force_magnitudes += s.force_magnitudes;
                         // (Without kinematic bodies the one slot per grain stays zero: not read.)
                         if !bodies.is_empty() {
                             for (f, b) in t.body_force.iter_mut().zip(body_force.iter()) {
@@ -1366,7 +1421,7 @@ impl Simulation {
                     };
                 }
                 let (e1, e2) = (&shapes[i], &shapes[j]);
-                let by_spheres = bounding_spheres_apart(e1, e2);
+                let by_spheres = motions[i].bounding_spheres_apart(&motions[j]);
                 if by_spheres
                     || (!spheres && h.point != DVec3::ZERO && separated_along(e1, e2, h.point))
                 {
@@ -1392,7 +1447,7 @@ impl Simulation {
                 }
             }
             let geom = if spheres {
-                sphere_pair_without_tensors(&shapes[i], &shapes[j])
+                motions[i].sphere_pair(&motions[j])
             } else {
                 let warm = (h.normal != DVec3::ZERO).then_some(h.normal);
                 ellipsoid_ellipsoid_without_tensors(&shapes[i], &shapes[j], warm, &cfg.solver)
@@ -1419,8 +1474,8 @@ impl Simulation {
                 geom.point,
                 geom.normal,
                 h,
-                &motions[i],
-                &motions[j],
+                &motions[i].motion,
+                &motions[j].motion,
                 elapsed,
             );
             let m = effective_mass(masses[i], masses[j]);
@@ -1433,9 +1488,15 @@ impl Simulation {
                 h,
                 elapsed.max(f64::MIN_POSITIVE),
             );
-            let ell = shapes[i].min_semi_axis().min(shapes[j].min_semi_axis());
+            // (A sphere's least semi-axis is its radius.)
+            let ell = if spheres {
+                motions[i].bounding_radius.min(motions[j].bounding_radius)
+            } else {
+                shapes[i].min_semi_axis().min(shapes[j].min_semi_axis())
+            };
             let result = PairResult {
                 force2: r.force,
+                force_magnitude: r.force.length(),
                 point: geom.point,
                 elastic: r.elastic_energy,
                 dissipated: r.dissipated,
@@ -1470,11 +1531,10 @@ impl Simulation {
         // How many pairs ahead the pair loop asks for the partner's shape, motion and load: 16
         // (about 2.5 grains) timed best of 4, 8, 16 and 24 on the settled 10k ellipsoids.
         const PREFETCH_AHEAD: usize = 16;
-        // A pair of spheres reads only the leading line of each shape (centre and radius).
+        // A pair of spheres reads nothing of the shapes: a sphere's centre and radius are in its
+        // motion's lines too (`GrainMotion`).
         let prefetch_shape = |e: &Ellipsoid| {
-            if SPHERES {
-                prefetch_start(e, Ellipsoid::CENTER_AND_AXES_BYTES);
-            } else {
+            if !SPHERES {
                 prefetch(e);
             }
         };
@@ -1565,7 +1625,7 @@ impl Simulation {
             // First the pairs from earlier blocks, which lead each grain's CSR order.
             if g0 > 0 {
                 for g in range.grains.clone() {
-                    let centre = shapes[g].center();
+                    let centre = motions[g].motion.centre;
                     for &e in &adjacency[start[g] as usize..start[g + 1] as usize] {
                         let p = (e & !(1 << 31)) as usize;
                         if e & (1 << 31) == 0 || pairs[p].0 as usize >= g0 {
@@ -1623,9 +1683,9 @@ impl Simulation {
                     };
                     if r.force2 != DVec3::ZERO {
                         let (i, j) = (pair.0 as usize, pair.1 as usize);
-                        loads[i - g0].add(-r.force2, r.point, shapes[i].center());
+                        loads[i - g0].add(-r.force2, r.point, motions[i].motion.centre);
                         if !crosses {
-                            loads[j - g0].add(r.force2, r.point, shapes[j].center());
+                            loads[j - g0].add(r.force2, r.point, motions[j].motion.centre);
                         }
                     }
                     if starts_chunk {
@@ -1694,6 +1754,7 @@ impl Simulation {
             pair_total.stats.merge(&sum.stats);
             pair_total.elastic += sum.elastic;
             pair_total.dissipated += sum.dissipated;
+            pair_total.force_magnitudes += sum.force_magnitudes;
             if sum.worst.0 > pair_total.worst.0 {
                 pair_total.worst = sum.worst;
             }
@@ -1748,10 +1809,12 @@ impl Simulation {
         }
         let mut power = 0.0;
         let mut body_forces = vec![DVec3::ZERO; bodies.len()];
+        let mut wall_force_magnitudes = 0.0;
         for t in &totals {
             elastic += t.elastic;
             dissipated += t.dissipated;
             power += t.power;
+            wall_force_magnitudes += t.force_magnitudes;
             for (f, g) in body_forces.iter_mut().zip(&t.body_force[..bodies.len()]) {
                 *f += *g;
             }
@@ -1786,18 +1849,16 @@ impl Simulation {
             .enumerate()
             .map(
                 |(c, (((((bodies, loads), axes), shapes), motions), masses))| {
-                    let mut a = [0.0; 6];
+                    let mut a = [0.0; 5];
                     let (mut invalid, mut moved, mut drift) = (false, false, 0.0f64);
                     for (k, (b, s)) in bodies.iter_mut().zip(loads).enumerate() {
-                        // The unbalanced-force terms (N): |contact forces + weight| and the sum
-                        // of the contact forces' magnitudes.
+                        // The unbalanced-force numerator (N): |contact forces + weight|.
                         let weight = if b.flags.gravity {
                             gravity * b.mass
                         } else {
                             DVec3::ZERO
                         };
                         a[4] += (s.force + weight).length();
-                        a[5] += s.contact_force_sum;
                         if first {
                             b.start_half_step(s.force, s.torque, gravity, dt);
                         }
@@ -1860,7 +1921,7 @@ impl Simulation {
         if sleeps {
             self.account_drift(Some(rigid2.sqrt()));
         }
-        let mut sum = [0.0; 6];
+        let mut sum = [0.0; 5];
         for (a, ..) in &parts {
             for (s, x) in sum.iter_mut().zip(a) {
                 *s += x;
@@ -1878,7 +1939,10 @@ impl Simulation {
         self.energy = e;
         self.energy.dissipated_pending = sum[2];
         self.energy.dissipated += self.energy.dissipated_pending;
-        let (net, contact) = (sum[4], sum[5]);
+        // The sum over grains of their contact forces' magnitudes: each pair's force acts on
+        // both its grains, a wall's or body's on one.
+        let contact = 2.0 * pair_total.force_magnitudes + wall_force_magnitudes;
+        let net = sum[4];
         self.unbalanced = if contact > 0.0 { net / contact } else { 0.0 };
         self.step += 1;
         self.time += dt;

@@ -484,6 +484,52 @@ fn static_bed_rests_on_its_walls_with_its_weight() {
     );
 }
 
+/// The unbalanced-force ratio of a step, recomputed from that step's contact records: the sum
+/// over grains of |their contact forces + weight| over the sum over grains of their contact
+/// forces' magnitudes, where a grain–grain contact acts on both grains and a wall contact on
+/// one. A settling bed is far from equilibrium, so both sums are large and the ratio is not
+/// near 0 or 1; it must agree to round-off on one thread and on two.
+#[test]
+fn the_unbalanced_force_ratio_is_that_of_the_recorded_forces() {
+    let mut sim = bed(200, 0.04, config(4e-6, 2e7, 0.3, 0.0), 3);
+    run(&mut sim, 12_000);
+    sim.set_record_contacts(true);
+    for threads in [1, 2] {
+        let mut s = sim.clone();
+        on_threads(threads, || s.step().unwrap());
+        let g = s.config.gravity;
+        let (mut net, mut walls) = (vec![DVec3::ZERO; s.grains().len()], 0);
+        let mut magnitudes = 0.0;
+        for c in s.contacts() {
+            net[c.grain as usize] += c.force;
+            magnitudes += c.force.length();
+            match c.partner {
+                micromorph_dem::Partner::Grain(j) => {
+                    net[j as usize] -= c.force;
+                    magnitudes += c.force.length();
+                }
+                _ => walls += 1,
+            }
+        }
+        let weighed: f64 = net
+            .iter()
+            .zip(&s.grains().body)
+            .map(|(f, b)| (*f + g * b.mass).length())
+            .sum();
+        let expected = weighed / magnitudes;
+        let got = s.unbalanced_force_ratio();
+        assert!(
+            walls > 0 && grain_pairs(&s) > 0,
+            "{walls} {}",
+            grain_pairs(&s)
+        );
+        assert!(
+            (got - expected).abs() <= 1e-9 * expected && expected > 0.05,
+            "{threads} threads: {got} against {expected} from the records"
+        );
+    }
+}
+
 #[test]
 fn bad_inputs_name_the_offending_value() {
     let err = open_box(DVec3::ZERO, DVec3::new(0.0, 1.0, 1.0), 0)

@@ -300,8 +300,20 @@ fn delta_at(m1: &DMat3, m2: &DMat3, d: DVec3, n: DVec3) -> f64 {
 /// shape matrix and no root. `false` proves nothing.
 #[inline(always)]
 pub fn bounding_spheres_apart(e1: &Ellipsoid, e2: &Ellipsoid) -> bool {
-    let reach = e1.bounding_radius() + e2.bounding_radius();
-    e1.center().distance_squared(e2.center()) > reach * reach * (1.0 + 1e-12)
+    spheres_apart(
+        e1.center(),
+        e1.bounding_radius(),
+        e2.center(),
+        e2.bounding_radius(),
+    )
+}
+
+/// [`bounding_spheres_apart`] for spheres of centres `c1`, `c2` (m) and radii `r1`, `r2` (m),
+/// for a caller that keeps them apart from the shapes: the same bits.
+#[inline(always)]
+pub fn spheres_apart(c1: DVec3, r1: f64, c2: DVec3, r2: f64) -> bool {
+    let reach = r1 + r2;
+    c1.distance_squared(c2) > reach * reach * (1.0 + 1e-12)
 }
 
 /// Exact separation test along one direction: `true` when `δ(n) < 0`, i.e. the plane with
@@ -379,7 +391,15 @@ fn contact<const TENSORS: bool>(
 /// (not checked: a bed of spheres asks once, not per pair). The same bits.
 #[inline(always)]
 pub fn sphere_pair_without_tensors(e1: &Ellipsoid, e2: &Ellipsoid) -> ContactGeometry {
-    let mut g = crate::sphere_sphere(e1.center(), e1.semi_axes().x, e2.center(), e2.semi_axes().x);
+    sphere_sphere_without_tensors(e1.center(), e1.semi_axes().x, e2.center(), e2.semi_axes().x)
+}
+
+/// [`crate::sphere_sphere`] without its curvature tensors (zero): the geometry
+/// [`sphere_pair_without_tensors`] gives for spheres of centres `c1`, `c2` (m) and radii `r1`,
+/// `r2` (m), for a caller that keeps them apart from the shapes. The same bits.
+#[inline(always)]
+pub fn sphere_sphere_without_tensors(c1: DVec3, r1: f64, c2: DVec3, r2: f64) -> ContactGeometry {
+    let mut g = crate::sphere_sphere(c1, r1, c2, r2);
     // Stated, not left to the optimiser: a caller that passes the geometry on by reference
     // (a contact law out of line) would otherwise have them built.
     g.curvature1 = DMat3::ZERO;

@@ -45,7 +45,7 @@ pub use aabb::Aabb;
 pub use contact::{
     ContactGeometry, ContactStatus, SolverOptions, bounding_sphere_gap, bounding_spheres_apart,
     ellipsoid_ellipsoid, ellipsoid_ellipsoid_without_tensors, separated_along, separation_along,
-    sphere_pair_without_tensors,
+    sphere_pair_without_tensors, sphere_sphere_without_tensors, spheres_apart,
 };
 pub use ellipsoid::{Ellipsoid, ShapeError, rigid_drift_squared};
 pub use plane::{Plane, ellipsoid_plane};
