@@ -9,7 +9,7 @@ use micromorph_contact::{
 use micromorph_geometry::{
     ContactStatus, Ellipsoid, bounding_sphere_gap, ellipsoid_ellipsoid,
     ellipsoid_ellipsoid_without_tensors, ellipsoid_plane, rigid_drift_squared, separated_along,
-    separation_along, sphere_sphere_without_tensors, spheres_apart,
+    separation_along, sphere_plane, sphere_sphere_without_tensors, spheres_apart,
 };
 use micromorph_integrator::{InverseInertia, RigidBody};
 use rayon::prelude::*;
@@ -1191,6 +1191,18 @@ impl Simulation {
             let shape = &shapes[g];
             let me = &motions[g].motion;
             let mass = masses[g];
+            // A sphere's centre, bounding radius and least semi-axis (its radius) come from its
+            // motion record, so a bed of spheres reads no shape here but for kinematic bodies.
+            let (centre, reach, least) = if SPHERES {
+                let r = motions[g].bounding_radius;
+                (me.centre, r, r)
+            } else {
+                (
+                    shape.center(),
+                    shape.bounding_radius(),
+                    shape.min_semi_axis(),
+                )
+            };
             // The grain's row of the parameter table. A bed of one material, the common case,
             // does not read it: the material array is the one thing of the grain's not fetched
             // ahead, and the read missed the cache on every wall contact (perf: a tenth of the
@@ -1222,7 +1234,7 @@ impl Simulation {
                 s.force_magnitudes += f.length();
                 s.elastic += r.elastic_energy;
                 s.dissipated += r.dissipated;
-                s.depth_ratio = s.depth_ratio.max(geom.depth / shape.min_semi_axis());
+                s.depth_ratio = s.depth_ratio.max(geom.depth / least);
                 // A recorded step lists the contact, in grain order and then wall and body order.
                 if record {
                     recs.push(ContactRecord {
@@ -1242,15 +1254,20 @@ impl Simulation {
             let mut now_touched = false;
             for (w, wall) in walls.iter().enumerate() {
                 // Cheap cull: a centre farther than the bounding radius cannot touch.
-                let height = (shape.center() - wall.plane.point()).dot(wall.plane.normal());
-                near |= height <= shape.bounding_radius() + margin;
-                if height > shape.bounding_radius() {
+                let height = (centre - wall.plane.point()).dot(wall.plane.normal());
+                near |= height <= reach + margin;
+                if height > reach {
                     if was_touched {
                         reset(&mut hist[w]);
                     }
                     continue;
                 }
-                let geom = ellipsoid_plane(shape, &wall.plane);
+                // (The general form takes the same closed form for a sphere: the same bits.)
+                let geom = if SPHERES {
+                    sphere_plane(centre, reach, &wall.plane)
+                } else {
+                    ellipsoid_plane(shape, &wall.plane)
+                };
                 let params = &wall_params[row() + wall.material];
                 let still = BodyMotion::steady(geom.point2, DVec3::ZERO, DVec3::ZERO);
                 apply(
@@ -1266,8 +1283,8 @@ impl Simulation {
             }
             for (b, body) in bodies.iter().enumerate() {
                 let h = &mut hist[walls.len() + b];
-                let reach = shape.bounding_radius() + body_shapes[b].bounding_radius() + skin;
-                let distance_squared = shape.center().distance_squared(body.position);
+                let reach = reach + body_shapes[b].bounding_radius() + skin;
+                let distance_squared = centre.distance_squared(body.position);
                 near |= distance_squared <= (reach + margin) * (reach + margin);
                 if distance_squared > reach * reach {
                     if was_touched {
@@ -1332,8 +1349,11 @@ impl Simulation {
                         // places ahead, as the pair loop asks for its partners.
                         if let Some(&ahead) = listed.and_then(|l| l.get(v + LISTED_AHEAD)) {
                             let (a, ka) = (ahead as usize, ahead as usize - c0);
-                            // (The whole shape: a wall contact reads its shape matrix.)
-                            prefetch(&shapes[a]);
+                            // (The whole shape: an ellipsoid's wall contact reads its shape
+                            // matrix. A bed of spheres reads it only for a kinematic body.)
+                            if !SPHERES || !bodies.is_empty() {
+                                prefetch(&shapes[a]);
+                            }
                             prefetch(&motions[a]);
                             prefetch(&masses[a]);
                             prefetch(&loads[ka]);

@@ -169,17 +169,18 @@ fn a_sphere_bed_takes_its_own_pair_loop_to_the_same_bits() {
     let mut fast = bed_of(600, 0.04, config(2e-6, 5e7, 0.3, 0.0), 4, spheres);
     throw(&mut fast, 7);
     let mut general = fast.clone();
-    // Pair contacts summed over the steps: the collisions the comparison has covered.
-    let mut contact_steps = 0;
+    // Pair and wall contacts summed over the steps: the collisions the comparison has covered.
+    let (mut contact_steps, mut wall_steps) = (0, 0);
     for _ in 0..4000 {
         fast.step().unwrap();
         general.grains_mut();
         general.step().unwrap();
         contact_steps += grain_pairs(&fast);
+        wall_steps += fast.contacts().len() - grain_pairs(&fast);
     }
     assert!(
-        contact_steps > 50_000,
-        "only {contact_steps} pair contacts over the steps"
+        contact_steps > 50_000 && wall_steps > 10_000,
+        "only {contact_steps} pair and {wall_steps} wall contacts over the steps"
     );
     assert!(
         fast.checkpoint_bytes() == general.checkpoint_bytes(),

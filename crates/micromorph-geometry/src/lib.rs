@@ -12,7 +12,7 @@
 //!   [`sphere_sphere`], a closed form. [`ellipsoid_ellipsoid_without_tensors`] is the same
 //!   solve without the curvature tensors, for a DEM step whose laws read only the effective
 //!   radius; [`sphere_pair_without_tensors`] is its answer for two bodies known to be spheres.
-//! * [`ellipsoid_plane`] — closed-form contact with a plane wall.
+//! * [`ellipsoid_plane`] — closed-form contact with a plane wall ([`sphere_plane`] for a sphere).
 //!
 //! Conventions: SI units (metres), f64 throughout, world frame unless a name says otherwise.
 //! Signed depth: `> 0` overlap, `< 0` gap. The contact normal points from body 1 to body 2
@@ -48,5 +48,5 @@ pub use contact::{
     sphere_pair_without_tensors, sphere_sphere_without_tensors, spheres_apart,
 };
 pub use ellipsoid::{Ellipsoid, ShapeError, rigid_drift_squared};
-pub use plane::{Plane, ellipsoid_plane};
+pub use plane::{Plane, ellipsoid_plane, sphere_plane};
 pub use sphere::sphere_sphere;
