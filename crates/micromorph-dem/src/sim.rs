@@ -235,9 +235,8 @@ struct GrainSums {
 }
 
 /// What one chunk of grains' wall and body contacts add up to (energies, power, force
-/// magnitudes, body forces)
-/// and what the watchdog needs from them: the deepest wall or body overlap (ratio, grain; ties
-/// to the lower index).
+/// magnitudes, body forces) and what the watchdog needs from them: the deepest wall or body
+/// overlap (ratio, grain; ties to the lower index).
 #[derive(Clone, Copy, Debug, Default)]
 struct GrainTotals {
     elastic: f64,
