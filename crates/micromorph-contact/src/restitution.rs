@@ -16,7 +16,9 @@ fn rhs(x: f64, v: f64, c: f64) -> f64 {
     if x <= 0.0 {
         return 0.0;
     }
-    -(x.powf(1.5) + c * x.powf(0.25) * v).max(0.0)
+    // x^{3/2} and x^{1/4} by square roots: a few times cheaper than `powf`, and as exact.
+    let root = x.sqrt();
+    -(x * root + c * root.sqrt() * v).max(0.0)
 }
 
 /// The coefficient of restitution of the damped Hertz law for damping ratio `zeta` (≥ 0).
@@ -51,18 +53,52 @@ pub fn restitution(zeta: f64) -> f64 {
     0.0
 }
 
-/// The damping ratio that gives restitution `e` in (0, 1] (bisection on [`restitution`]).
+/// The damping ratio that gives restitution `e` in (0, 1], to 1e-12: the root of
+/// [`restitution`]`(ζ) = e`, which falls monotonically from 1 at `ζ = 0`, by regula falsi with the
+/// Illinois modification (about ten evaluations, where bisection took fifty).
+///
+/// # Panics
+/// When `e` is not in (0, 1], or so small that no `ζ ≤ 64` reaches it.
 pub fn damping_ratio_for(e: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0, 2.0);
-    for _ in 0..50 {
-        let mid = 0.5 * (lo + hi);
-        if restitution(mid) > e {
-            lo = mid;
+    assert!(
+        e > 0.0 && e <= 1.0,
+        "restitution e = {e}: allowed is 0 < e <= 1"
+    );
+    if e == 1.0 {
+        return 0.0;
+    }
+    let f = |zeta: f64| restitution(zeta) - e;
+    // A bracket [a, b] with f(a) > 0 > f(b).
+    let (mut a, mut fa) = (0.0, 1.0 - e);
+    let mut b = 2.0;
+    let mut fb = f(b);
+    while fb > 0.0 {
+        assert!(
+            b < 64.0,
+            "restitution e = {e}: below what any damping ratio up to 64 gives"
+        );
+        (a, fa) = (b, fb);
+        b *= 2.0;
+        fb = f(b);
+    }
+    for _ in 0..200 {
+        let c = b - fb * (b - a) / (fb - fa);
+        let fc = f(c);
+        if fc == 0.0 {
+            return c;
+        }
+        if (fc > 0.0) == (fb > 0.0) {
+            // The same end moved twice: halve the other's weight, so it moves too.
+            fa *= 0.5;
         } else {
-            hi = mid;
+            (a, fa) = (b, fb);
+        }
+        (b, fb) = (c, fc);
+        if (b - a).abs() < 1e-12 {
+            break;
         }
     }
-    0.5 * (lo + hi)
+    b
 }
 
 #[cfg(test)]
@@ -79,5 +115,25 @@ mod tests {
             last = e;
         }
         assert!((restitution(damping_ratio_for(0.9)) - 0.9).abs() < 1e-9);
+    }
+
+    /// The inverse over the range of restitutions in use, to the integrator's accuracy, with
+    /// ζ falling as e rises, and the elastic end exact.
+    #[test]
+    fn the_damping_ratio_for_a_restitution_inverts_it() {
+        assert_eq!(damping_ratio_for(1.0), 0.0);
+        let mut last = f64::INFINITY;
+        for e in [0.05, 0.3, 0.5, 0.7, 0.9, 0.95, 0.999] {
+            let zeta = damping_ratio_for(e);
+            assert!((restitution(zeta) - e).abs() < 1e-9, "{e}: {zeta}");
+            assert!(zeta < last && zeta > 0.0, "{e}: {zeta}");
+            last = zeta;
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "restitution e = 1.5: allowed is 0 < e <= 1")]
+    fn a_restitution_above_one_is_refused() {
+        damping_ratio_for(1.5);
     }
 }
