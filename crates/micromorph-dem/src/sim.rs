@@ -305,6 +305,9 @@ fn prepare(
     // The largest parts of the drifts, as the bits of non-negative f64s (ordered like the
     // numbers).
     let (rigid2, grow) = (AtomicU64::new(0), AtomicU64::new(0));
+    // (Only a reorder within a step prepares again over unposed shapes: the grains have not
+    // changed but for their order, so the drift is measured from the shapes they left.)
+    scratch.pose_shapes(grains);
     let known = scratch.shapes.len() == n;
     let reference = verlet.reference_positions();
     scratch.resize_prepared(n);
@@ -374,6 +377,17 @@ fn prepare_grain(
     dt: f64,
     (shape, motion, mass): (&mut Ellipsoid, &mut GrainMotion, &mut f64),
 ) -> (bool, bool) {
+    let invalid = pose_shape(shape, b, a);
+    let moved = reference.is_some_and(|r| verlet.moved_beyond_skin(b.position, r));
+    *motion = grain_motion(b, inverse, a.max_element(), dt);
+    *mass = b.mass;
+    (invalid, moved)
+}
+
+/// Writes the shape of the grain with body `b` and semi-axes `a` (m) to `shape`, or the
+/// placeholder when the pose cannot be one; returns whether it could not.
+#[inline(always)]
+fn pose_shape(shape: &mut Ellipsoid, b: &RigidBody, a: DVec3) -> bool {
     // A sphere whose slot already holds its semi-axes (every step but the first) is moved in
     // place, which writes only its centre and orientation: the same bits as a new shape.
     // Other grains are built anew, without reading the old slot.
@@ -386,8 +400,19 @@ fn prepare_grain(
     if invalid {
         *shape = placeholder_shape();
     }
-    let moved = reference.is_some_and(|r| verlet.moved_beyond_skin(b.position, r));
-    *motion = GrainMotion {
+    invalid
+}
+
+/// What the pair loop reads of the grain with body `b` (inverse inertia `inverse` at its
+/// orientation) and bounding radius `bounding_radius` (m) for a step of `dt` (s).
+#[inline(always)]
+fn grain_motion(
+    b: &RigidBody,
+    inverse: &InverseInertia,
+    bounding_radius: f64,
+    dt: f64,
+) -> GrainMotion {
+    GrainMotion {
         motion: BodyMotion {
             centre: b.position,
             velocity_half: b.velocity,
@@ -395,10 +420,8 @@ fn prepare_grain(
             velocity: b.velocity_now(dt),
             angular_velocity: b.angular_velocity_now_with(inverse, dt),
         },
-        bounding_radius: a.max_element(),
-    };
-    *mass = b.mass;
-    (invalid, moved)
+        bounding_radius,
+    }
 }
 
 /// The shape that stands in for a grain whose pose is not a shape (the step stops on it).
@@ -411,6 +434,11 @@ fn placeholder_shape() -> Ellipsoid {
 #[derive(Clone, Debug, Default)]
 struct Scratch {
     shapes: Vec<Ellipsoid>,
+    /// The shapes' centres and orientations are those of an earlier step, the rest is current:
+    /// a step of spheres without kinematic bodies reads no shape, and does not pose them
+    /// (2 of the 19.5 cache lines per grain it fetched on the peer's 20k spheres).
+    /// [`Scratch::pose_shapes`] brings them up to date.
+    shapes_unposed: bool,
     positions: Vec<DVec3>,
     motions: Vec<GrainMotion>,
     masses: Vec<f64>,
@@ -424,6 +452,9 @@ struct Scratch {
     /// their room is reused: a recorded step of 20k spheres lists 6 MB of them).
     task_records: Vec<Vec<ContactRecord>>,
     loads: Vec<GrainLoad>,
+    /// Every load is zero: the last step's integration cleared each after reading it, while
+    /// its line was at hand, so the next wall pass need not clear the grains it does not visit.
+    loads_cleared: bool,
     /// Force of each grain on each kinematic body (`bodies.len()` per grain, at least one slot).
     body_force: Vec<DVec3>,
     /// The next step's [`prepare`], done by the integration pass of the last step while it
@@ -441,6 +472,21 @@ impl Scratch {
         self.shapes.resize(n, placeholder_shape());
         self.motions.resize(n, GrainMotion::default());
         self.masses.resize(n, 0.0);
+    }
+
+    /// Poses the shapes that the last steps left unposed (`shapes_unposed`) at the grains'
+    /// poses: the shapes those steps would have left, to the bit (`Ellipsoid::set_pose`). To
+    /// be called before anything changes the grains.
+    fn pose_shapes(&mut self, grains: &Grains) {
+        if std::mem::take(&mut self.shapes_unposed) {
+            self.shapes
+                .par_iter_mut()
+                .zip(&grains.body)
+                .zip(&grains.semi_axes)
+                .for_each(|((shape, b), a)| {
+                    pose_shape(shape, b, *a);
+                });
+        }
     }
 }
 
@@ -626,8 +672,10 @@ impl Simulation {
     }
 
     /// Drops the shapes and motions prepared for the next step (anything they were made from
-    /// may have changed).
+    /// may change), and first poses the shapes the last steps left unposed, while the grains
+    /// are still what those steps left.
     fn forget_prepared(&mut self) {
+        self.scratch.pose_shapes(&self.grains);
         self.scratch.next = None;
         self.scratch.near_walls = None;
     }
@@ -1067,6 +1115,12 @@ impl Simulation {
         self.check_store(n)?;
         let mut clock = Lap::start();
         let mut times = self.phase_times;
+        // A step of spheres without kinematic bodies reads no shape and leaves them unposed;
+        // any other step reads them.
+        let poses_shapes = !SPHERES || !self.bodies.is_empty();
+        if poses_shapes {
+            scratch.pose_shapes(&self.grains);
+        }
 
         // 1. Kinematics of prescribed bodies.
         if !first {
@@ -1324,7 +1378,8 @@ impl Simulation {
                           touched: &mut [bool],
                           hist: &mut [ContactHistory],
                           forces: &mut [DVec3],
-                          only: Option<&WallNeighbours>|
+                          only: Option<&WallNeighbours>,
+                          cleared: bool|
          -> Vec<WallChunk> {
             loads
                 .par_chunks_mut(GRAIN_CHUNK)
@@ -1337,7 +1392,7 @@ impl Simulation {
                     let (mut near_list, mut recs) = (Vec::new(), Vec::new());
                     let c0 = c * GRAIN_CHUNK;
                     let listed = only.map(|near| near.chunk(c));
-                    if listed.is_some() {
+                    if listed.is_some() && !cleared {
                         loads.fill(GrainLoad::default());
                     }
                     for v in 0..listed.map_or(loads.len(), <[u32]>::len) {
@@ -1391,6 +1446,7 @@ impl Simulation {
                 .collect()
         };
         scratch.loads.resize(n, GrainLoad::default());
+        let cleared = std::mem::take(&mut scratch.loads_cleared);
         // (A recorded step can visit only the listed grains too: the others have no contact
         // to record.)
         let near_walls = scratch
@@ -1404,6 +1460,7 @@ impl Simulation {
                 &mut self.ext_hist,
                 &mut scratch.body_force,
                 near_walls.as_ref(),
+                cleared,
             )
             .into_iter()
             .unzip();
@@ -1855,77 +1912,79 @@ impl Simulation {
         let verlet = &self.verlet;
         let reference = verlet.reference_positions();
         let (shapes, motions) = (&mut scratch.shapes, &mut scratch.motions);
-        let masses = &mut scratch.masses;
+        // (The masses the pair loop reads stay: no step changes a grain's mass.)
         let parts: Vec<IntegratedChunk> = self
             .grains
             .body
             .par_chunks_mut(GRAIN_CHUNK)
-            .zip(scratch.loads.par_chunks(GRAIN_CHUNK))
+            .zip(scratch.loads.par_chunks_mut(GRAIN_CHUNK))
             .zip(self.grains.semi_axes.par_chunks(GRAIN_CHUNK))
             .zip(shapes.par_chunks_mut(GRAIN_CHUNK))
             .zip(motions.par_chunks_mut(GRAIN_CHUNK))
-            .zip(masses.par_chunks_mut(GRAIN_CHUNK))
             .enumerate()
-            .map(
-                |(c, (((((bodies, loads), axes), shapes), motions), masses))| {
-                    let mut a = [0.0; 5];
-                    let (mut invalid, mut moved, mut drift) = (false, false, 0.0f64);
-                    for (k, (b, s)) in bodies.iter_mut().zip(loads).enumerate() {
-                        // The unbalanced-force numerator (N): |contact forces + weight|.
-                        let weight = if b.flags.gravity {
-                            gravity * b.mass
-                        } else {
-                            DVec3::ZERO
-                        };
-                        a[4] += (s.force + weight).length();
-                        if first {
-                            b.start_half_step(s.force, s.torque, gravity, dt);
-                        }
-                        let (v0, l0) = (b.velocity, b.angular_momentum_world);
-                        // (A bed of spheres counts no drift.)
-                        let pose = sleeps.then_some((b.position, b.orientation));
-                        b.step_with_factors(s.force, s.torque, gravity, dt, factors);
-                        // Full-step velocity at n = mean of the half steps around it.
-                        let v = 0.5 * (v0 + b.velocity);
-                        let l = 0.5 * (l0 + b.angular_momentum_world);
-                        // One inverse inertia at the new orientation for this ω and the
-                        // next step's motion.
-                        let inverse = b.inverse_inertia();
-                        let w = if b.flags.rotation {
-                            inverse.angular_velocity(l)
-                        } else {
-                            DVec3::ZERO
-                        };
-                        a[0] += 0.5 * b.mass * v.length_squared();
-                        a[1] += 0.5 * w.dot(l);
-                        a[2] += alpha * dt * (b.mass * v.length_squared() + w.dot(l));
-                        a[3] += -b.mass * gravity.dot(b.position - b.velocity * dt);
-                        // The next step's shape and motion while the body is at hand.
-                        let g = c * GRAIN_CHUNK + k;
-                        let (bad, far) = prepare_grain(
-                            b,
-                            &inverse,
-                            axes[k],
-                            (!stale).then(|| reference[g]),
-                            verlet,
-                            dt,
-                            (&mut shapes[k], &mut motions[k], &mut masses[k]),
-                        );
-                        invalid |= bad;
-                        moved |= far;
-                        // The step's drift, from the body's pose (the semi-axes stay): the
-                        // shape it overwrote was made from the pose before the step.
-                        if let Some(pose) = pose {
-                            let a = axes[k];
-                            let turning = (a.x != a.y || a.y != a.z).then(|| a.max_element());
-                            let to = (b.position, b.orientation);
-                            drift = drift.max(rigid_drift_squared(pose, to, turning));
-                        }
+            .map(|(c, ((((bodies, loads), axes), shapes), motions))| {
+                let mut a = [0.0; 5];
+                let (mut invalid, mut moved, mut drift) = (false, false, 0.0f64);
+                for (k, (b, load)) in bodies.iter_mut().zip(loads).enumerate() {
+                    // Read, and cleared for the next step's wall pass (`loads_cleared`).
+                    let s = std::mem::take(load);
+                    // The unbalanced-force numerator (N): |contact forces + weight|.
+                    let weight = if b.flags.gravity {
+                        gravity * b.mass
+                    } else {
+                        DVec3::ZERO
+                    };
+                    a[4] += (s.force + weight).length();
+                    if first {
+                        b.start_half_step(s.force, s.torque, gravity, dt);
                     }
-                    (a, invalid, moved, drift)
-                },
-            )
+                    let (v0, l0) = (b.velocity, b.angular_momentum_world);
+                    // (A bed of spheres counts no drift.)
+                    let pose = sleeps.then_some((b.position, b.orientation));
+                    b.step_with_factors(s.force, s.torque, gravity, dt, factors);
+                    // Full-step velocity at n = mean of the half steps around it.
+                    let v = 0.5 * (v0 + b.velocity);
+                    let l = 0.5 * (l0 + b.angular_momentum_world);
+                    // One inverse inertia at the new orientation for this ω and the
+                    // next step's motion.
+                    let inverse = b.inverse_inertia();
+                    let w = if b.flags.rotation {
+                        inverse.angular_velocity(l)
+                    } else {
+                        DVec3::ZERO
+                    };
+                    a[0] += 0.5 * b.mass * v.length_squared();
+                    a[1] += 0.5 * w.dot(l);
+                    a[2] += alpha * dt * (b.mass * v.length_squared() + w.dot(l));
+                    a[3] += -b.mass * gravity.dot(b.position - b.velocity * dt);
+                    // The next step's shape and motion while the body is at hand. A
+                    // sphere left unposed keeps its bounding radius in its motion, and
+                    // reads neither its shape nor its semi-axes.
+                    let g = c * GRAIN_CHUNK + k;
+                    let (bad, radius) = if poses_shapes {
+                        let a = axes[k];
+                        (pose_shape(&mut shapes[k], b, a), a.max_element())
+                    } else {
+                        let bad = !Ellipsoid::pose_is_valid(b.position, b.orientation);
+                        (bad, motions[k].bounding_radius)
+                    };
+                    motions[k] = grain_motion(b, &inverse, radius, dt);
+                    invalid |= bad;
+                    moved |= !stale && verlet.moved_beyond_skin(b.position, reference[g]);
+                    // The step's drift, from the body's pose (the semi-axes stay): the
+                    // shape it overwrote was made from the pose before the step.
+                    if let Some(pose) = pose {
+                        let a = axes[k];
+                        let turning = (a.x != a.y || a.y != a.z).then(|| a.max_element());
+                        let to = (b.position, b.orientation);
+                        drift = drift.max(rigid_drift_squared(pose, to, turning));
+                    }
+                }
+                (a, invalid, moved, drift)
+            })
             .collect();
+        scratch.shapes_unposed = !poses_shapes;
+        scratch.loads_cleared = true;
         scratch.next = Some((
             dt,
             Prepared {

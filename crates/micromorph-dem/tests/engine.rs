@@ -159,34 +159,103 @@ fn a_sphere_bed_takes_its_own_pair_loop_to_the_same_bits() {
     // per-pair shape tests. Touching the grains before every step (`grains_mut` drops what the
     // last step prepared) keeps the twin on the general loop, which asks each pair. Thrown at
     // each other and at the walls, both must agree to the bit: state, energy account, solver
-    // statistics (the checkpoint) and contact records.
+    // statistics (the checkpoint) and contact records. Half way a kinematic body drops in:
+    // the sphere loop, which left the shapes unposed, must pose them for it. Reordered at every
+    // rebuild, so that a reorder within a sphere step is covered too.
     let spheres = Gradation {
         semi_axis: vec![2.0e-3, 1.5e-3, 1.0e-3],
         fraction: vec![0.3, 0.4, 0.3],
         ratio_b: 1.0,
         ratio_c: 1.0,
     };
-    let mut fast = bed_of(600, 0.04, config(2e-6, 5e7, 0.3, 0.0), 4, spheres);
+    let mut cfg = config(2e-6, 5e7, 0.3, 0.0);
+    cfg.reorder_every = 1;
+    let mut fast = bed_of(600, 0.04, cfg, 4, spheres);
     throw(&mut fast, 7);
     let mut general = fast.clone();
-    // Pair and wall contacts summed over the steps: the collisions the comparison has covered.
-    let (mut contact_steps, mut wall_steps) = (0, 0);
-    for _ in 0..4000 {
+    // Pair, wall and body contacts summed over the steps: the collisions the comparison has
+    // covered.
+    let (mut contact_steps, mut wall_steps, mut body_steps) = (0, 0, 0);
+    for step in 0..4000 {
+        if step == 2000 {
+            // 1 µm above the highest grain, and onto it at 4 m/s: in contact from the first
+            // step, the one that reads the shapes the sphere steps left unposed.
+            let g = fast.grains();
+            let top = (0..g.len())
+                .max_by(|&i, &j| g.body[i].position.z.total_cmp(&g.body[j].position.z))
+                .unwrap();
+            let radius = 2e-3;
+            let probe = KinematicBody {
+                semi_axes: DVec3::splat(radius),
+                position: g.body[top].position + DVec3::Z * (g.semi_axes[top].x + radius + 1e-6),
+                orientation: DQuat::from_rotation_x(0.4),
+                velocity: DVec3::new(0.0, 0.0, -4.0),
+                material: 0,
+            };
+            fast.add_body(probe).unwrap();
+            general.add_body(probe).unwrap();
+        }
         fast.step().unwrap();
         general.grains_mut();
         general.step().unwrap();
+        let body = fast
+            .contacts()
+            .iter()
+            .filter(|c| matches!(c.partner, micromorph_dem::Partner::Body(_)))
+            .count();
         contact_steps += grain_pairs(&fast);
-        wall_steps += fast.contacts().len() - grain_pairs(&fast);
+        body_steps += body;
+        wall_steps += fast.contacts().len() - grain_pairs(&fast) - body;
     }
     assert!(
-        contact_steps > 50_000 && wall_steps > 10_000,
-        "only {contact_steps} pair and {wall_steps} wall contacts over the steps"
+        contact_steps > 50_000 && wall_steps > 10_000 && body_steps > 1000,
+        "only {contact_steps} pair, {wall_steps} wall and {body_steps} body contacts over the steps"
     );
     assert!(
         fast.checkpoint_bytes() == general.checkpoint_bytes(),
         "the sphere loop and the general loop differ"
     );
     assert_eq!(fast.contacts(), general.contacts());
+}
+
+#[test]
+fn a_sphere_bed_turned_to_ellipsoids_keeps_the_bits() {
+    // The sphere loop leaves the shapes unposed; a bed changed between steps (`grains_mut`)
+    // must find them posed where its grains were, so that its first ellipsoid step measures
+    // the grains' drift (and the pairs' `travel`, in the checkpoint) as a bed stepped on the
+    // general loop throughout does. Then both sleep their pairs alike.
+    let spheres = Gradation {
+        semi_axis: vec![2.0e-3, 1.5e-3],
+        fraction: vec![0.5, 0.5],
+        ratio_b: 1.0,
+        ratio_c: 1.0,
+    };
+    let mut fast = bed_of(400, 0.04, config(2e-6, 5e7, 0.3, 0.0), 6, spheres);
+    throw(&mut fast, 8);
+    let mut general = fast.clone();
+    let flatten = |sim: &mut Simulation| {
+        for a in &mut sim.grains_mut().semi_axes {
+            *a = DVec3::new(a.x, 0.8 * a.x, 0.6 * a.x);
+        }
+    };
+    for step in 0..1500 {
+        if step == 1000 {
+            flatten(&mut fast);
+            flatten(&mut general);
+        }
+        fast.step().unwrap();
+        general.grains_mut();
+        general.step().unwrap();
+    }
+    assert!(
+        fast.sleeping_pairs() > 50,
+        "{} pairs asleep",
+        fast.sleeping_pairs()
+    );
+    assert!(
+        fast.checkpoint_bytes() == general.checkpoint_bytes(),
+        "the bed turned to ellipsoids after sphere steps differs"
+    );
 }
 
 #[test]

@@ -216,6 +216,17 @@ impl Ellipsoid {
         Ok(())
     }
 
+    /// Whether a grain may take the pose `center` (m, world), `orientation` (body to world):
+    /// whether [`Ellipsoid::new`] with valid semi-axes, and [`Ellipsoid::set_pose`], accept it.
+    /// A DEM that moves spheres without rewriting their shapes checks each pose with this.
+    #[inline]
+    pub fn pose_is_valid(center: DVec3, orientation: DQuat) -> bool {
+        // `new`'s common case, then its checks (which do not depend on the semi-axes).
+        (near_unit_scale(orientation.length_squared()).is_some()
+            && center.abs().cmple(DVec3::splat(MAX_LENGTH)).all())
+            || Self::new_checked(center, orientation, DVec3::ONE).is_ok()
+    }
+
     /// Centre (m, world).
     pub fn center(&self) -> DVec3 {
         self.center
@@ -423,6 +434,44 @@ mod tests {
             q * 0.0,
             q * f64::NAN,
         ]
+    }
+
+    /// `pose_is_valid` says whether `new` accepts the pose, for valid semi-axes of either
+    /// shape: at and past the centre's limits, for NaN and infinity in any coordinate, and for
+    /// quaternions near and far from unit length, zero and NaN.
+    #[test]
+    fn pose_is_valid_is_whether_new_accepts_the_pose() {
+        let quats = near_and_far_from_unit(DQuat::from_euler(glam::EulerRot::ZYX, 0.9, -0.2, 0.4));
+        let coordinates = [
+            0.0,
+            -3.5,
+            MAX_LENGTH,
+            -MAX_LENGTH * 1.001,
+            f64::INFINITY,
+            f64::NAN,
+        ];
+        let (mut valid, mut invalid) = (0, 0);
+        for axes in [DVec3::splat(0.5), DVec3::new(3.0, 2.0, 1.0)] {
+            for &q in &quats {
+                for &x in &coordinates {
+                    for k in 0..3 {
+                        let mut c = DVec3::new(1.0, -2.0, 0.5);
+                        c[k] = x;
+                        let accepted = Ellipsoid::new(c, q, axes).is_ok();
+                        assert_eq!(Ellipsoid::pose_is_valid(c, q), accepted, "{c} {q}");
+                        if accepted {
+                            valid += 1;
+                        } else {
+                            invalid += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            valid > 20 && invalid > 20,
+            "{valid} valid, {invalid} invalid"
+        );
     }
 
     /// `set_pose` gives what `new` gives for the new pose, to the bit, or the same error with
