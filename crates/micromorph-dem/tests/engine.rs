@@ -159,7 +159,8 @@ fn a_sphere_bed_takes_its_own_pair_loop_to_the_same_bits() {
     // per-pair shape tests. Touching the grains before every step (`grains_mut` drops what the
     // last step prepared) keeps the twin on the general loop, which asks each pair. Thrown at
     // each other and at the walls, both must agree to the bit: state, energy account, solver
-    // statistics (the checkpoint) and contact records. Half way a kinematic body drops in:
+    // statistics (the checkpoint) and contact records, with the sphere loop on three threads
+    // (so that its pairs crossing between blocks are covered). Half way a kinematic body drops in:
     // the sphere loop, which left the shapes unposed, must pose them for it. Reordered at every
     // rebuild, so that a reorder within a sphere step is covered too.
     let spheres = Gradation {
@@ -173,8 +174,12 @@ fn a_sphere_bed_takes_its_own_pair_loop_to_the_same_bits() {
     let mut fast = bed_of(600, 0.04, cfg, 4, spheres);
     throw(&mut fast, 7);
     let mut general = fast.clone();
-    // Pair, wall and body contacts summed over the steps: the collisions the comparison has
-    // covered.
+    let three = rayon::ThreadPoolBuilder::new()
+        .num_threads(3)
+        .build()
+        .unwrap();
+    // Pair, wall and body contacts summed over the recorded steps: the collisions the
+    // comparison has covered.
     let (mut contact_steps, mut wall_steps, mut body_steps) = (0, 0, 0);
     for step in 0..4000 {
         if step == 2000 {
@@ -195,7 +200,12 @@ fn a_sphere_bed_takes_its_own_pair_loop_to_the_same_bits() {
             fast.add_body(probe).unwrap();
             general.add_body(probe).unwrap();
         }
-        fast.step().unwrap();
+        // Every third step recorded: the sphere loop takes another path when it lists no
+        // contacts.
+        let recorded = step % 3 == 0;
+        fast.set_record_contacts(recorded);
+        general.set_record_contacts(recorded);
+        three.install(|| fast.step()).unwrap();
         general.grains_mut();
         general.step().unwrap();
         let body = fast
@@ -208,7 +218,7 @@ fn a_sphere_bed_takes_its_own_pair_loop_to_the_same_bits() {
         wall_steps += fast.contacts().len() - grain_pairs(&fast) - body;
     }
     assert!(
-        contact_steps > 50_000 && wall_steps > 10_000 && body_steps > 1000,
+        contact_steps > 40_000 && wall_steps > 12_000 && body_steps > 250,
         "only {contact_steps} pair, {wall_steps} wall and {body_steps} body contacts over the steps"
     );
     assert!(
