@@ -305,10 +305,9 @@ fn prepare(
     // The largest parts of the drifts, as the bits of non-negative f64s (ordered like the
     // numbers).
     let (rigid2, grow) = (AtomicU64::new(0), AtomicU64::new(0));
-    // (Only a reorder within a step prepares again over unposed shapes: the grains have not
-    // changed but for their order, so the drift is measured from the shapes they left.)
-    scratch.pose_shapes(grains);
-    let known = scratch.shapes.len() == n;
+    // Unposed shapes (a sphere step's, met only by a reorder within the next sphere step,
+    // which keeps no sleep) give no drift to measure: every shape is written below anyway.
+    let known = scratch.shapes.len() == n && !std::mem::take(&mut scratch.shapes_unposed);
     let reference = verlet.reference_positions();
     scratch.resize_prepared(n);
     grains
