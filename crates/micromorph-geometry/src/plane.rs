@@ -69,7 +69,7 @@ pub fn sphere_plane(c: DVec3, r: f64, plane: &Plane) -> ContactGeometry {
     let m = plane.normal;
     let depth = r - (c - plane.point).dot(m);
     let point1 = c - m * r;
-    let tangent = DMat3::IDENTITY - DMat3::from_cols(m * m.x, m * m.y, m * m.z);
+    let tangent = crate::sphere::tangent_projector(m);
     ContactGeometry {
         depth,
         normal: -m,

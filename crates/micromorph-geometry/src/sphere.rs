@@ -18,8 +18,7 @@ pub fn sphere_sphere(c1: DVec3, r1: f64, c2: DVec3, r2: f64) -> ContactGeometry 
     };
     let rel1 = normal * r1;
     let rel2 = d - normal * r2;
-    let p =
-        DMat3::IDENTITY - DMat3::from_cols(normal * normal.x, normal * normal.y, normal * normal.z);
+    let p = tangent_projector(normal);
     ContactGeometry {
         depth: (r1 + r2) - dist,
         normal,
@@ -32,4 +31,11 @@ pub fn sphere_sphere(c1: DVec3, r1: f64, c2: DVec3, r2: f64) -> ContactGeometry 
         iterations: 0,
         status: ContactStatus::ClosedForm,
     }
+}
+
+/// `I − n nᵀ` (unit `n`): the projector onto the plane normal to `n`, whose multiples are a
+/// sphere's curvature tensors at a contact with normal `n`.
+#[inline(always)]
+pub(crate) fn tangent_projector(n: DVec3) -> DMat3 {
+    DMat3::IDENTITY - DMat3::from_cols(n * n.x, n * n.y, n * n.z)
 }
