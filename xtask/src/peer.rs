@@ -48,9 +48,11 @@ pub fn line_field(stdout: &str, prefix: &str, key: &str) -> anyhow::Result<f64> 
     value.parse().with_context(|| format!("{key}{value}"))
 }
 
-/// Runs both codes and prints one line per run and the summary
-/// `peer scene=spheres n=<N> threads=1 micromorph=<x> liggghts=<y> ratio=<x/y> paired_ratio=<r>`
-/// (the ratio of the medians, and the median of the back-to-back pairs' ratios).
+/// Runs the three codes (micromorph's general engine, its sphere bed, LIGGGHTS) and prints one
+/// line per run and the summary
+/// `peer scene=spheres n=<N> threads=1 micromorph=<x> sphere_bed=<s> liggghts=<y> ratio=<x/y>
+/// paired_ratio=<r> sphere_bed_ratio=<s/y> sphere_bed_paired_ratio=<q>` (the ratios of the
+/// medians, and the medians of each repeat's ratios).
 pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
     if ![5000, 20000, 50000].contains(&opts.n) {
         bail!(
@@ -101,10 +103,12 @@ pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
     if opts.instructions {
         return count_instructions(root, &work, &bed, opts.n);
     }
-    let ours = || -> anyhow::Result<f64> {
+    // `engine`: "general" (the ellipsoid engine, `Simulation`) or "spheres" (`SphereBed`).
+    let ours = |engine: &str| -> anyhow::Result<f64> {
         let out = Command::new(root.join("target/release/throughput"))
             .arg("--peer-bed")
             .arg(&bed)
+            .args(["--engine", engine])
             .args(["--threads", "1", "--steps", &opts.steps.to_string()])
             .output()
             .context("cannot start target/release/throughput")?;
@@ -118,67 +122,82 @@ pub fn run(root: &Path, opts: &PeerOptions) -> anyhow::Result<()> {
         print!("{stdout}");
         rate(&stdout, "bench scene=peer-bed")
     };
-    let (mut mine, mut theirs) = (vec![], vec![]);
+    // Per repeat: the general engine, the sphere bed, LIGGGHTS.
+    let mut runs: [Vec<f64>; 3] = [vec![], vec![], vec![]];
     for rep in 1..=opts.repeats {
-        // The order alternates (ABBA): on a shared machine the second of two back-to-back runs
-        // is not always timed under the same conditions as the first, and a drift over the
-        // repeats cancels in pairs of rounds.
-        let theirs_first = rep % 2 == 0;
-        let theirs_now = || -> anyhow::Result<f64> {
-            let t = rate(&liggghts(false)?, "liggghts N=")?;
-            println!(
-                "liggghts n={} ranks=1 rep={rep} particle_steps_per_s={t:.4e}",
-                opts.n
-            );
-            Ok(t)
-        };
-        let (m, t) = if theirs_first {
-            let t = theirs_now()?;
-            (ours()?, t)
-        } else {
-            (ours()?, theirs_now()?)
-        };
-        mine.push(m);
-        theirs.push(t);
+        // The order reverses from repeat to repeat (ABC, CBA): on a shared machine a run is
+        // not always timed under the same conditions as the one before it, and a drift over
+        // the repeats cancels in pairs of rounds.
+        let mut order = [0, 1, 2];
+        if rep % 2 == 0 {
+            order.reverse();
+        }
+        let mut got = [0.0; 3];
+        for code in order {
+            got[code] = match code {
+                0 => ours("general")?,
+                1 => ours("spheres")?,
+                _ => {
+                    let t = rate(&liggghts(false)?, "liggghts N=")?;
+                    println!(
+                        "liggghts n={} ranks=1 rep={rep} particle_steps_per_s={t:.4e}",
+                        opts.n
+                    );
+                    t
+                }
+            };
+        }
+        for (all, x) in runs.iter_mut().zip(got) {
+            all.push(x);
+        }
     }
-    let (m, t) = (median(&mine), median(&theirs));
-    // Each repeat's pair of runs is back to back: the median of their ratios is immune to a
-    // machine whose speed drifts between repeats, which the ratio of the medians is not.
-    let paired = median(
-        &mine
-            .iter()
-            .zip(&theirs)
-            .map(|(a, b)| a / b)
-            .collect::<Vec<_>>(),
-    );
-    let runs = |v: &[f64]| {
+    let [general, spheres, theirs] = &runs;
+    let t = median(theirs);
+    // Each repeat's runs are back to back: the median of their ratios is immune to a machine
+    // whose speed drifts between repeats, which the ratio of the medians is not.
+    let paired = |mine: &[f64]| {
+        median(
+            &mine
+                .iter()
+                .zip(theirs)
+                .map(|(a, b)| a / b)
+                .collect::<Vec<_>>(),
+        )
+    };
+    let list = |v: &[f64]| {
         v.iter()
             .map(|x| format!("{x:.3e}"))
             .collect::<Vec<_>>()
             .join(", ")
     };
+    let (g, s) = (median(general), median(spheres));
     let content = format!(
-        "Measured {}, {} grains, {} timed steps, {} interleaved repeats, one core each:\n\n\
-         | code | runs (particle-steps/s) | median |\n|---|---|---|\n\
-         | micromorph | {} | {:.3e} |\n| LIGGGHTS | {} | {:.3e} |\n\n\
-         - micromorph / LIGGGHTS, ratio of the medians: **{:.3}×**\n\
-         - median of the paired ratios (each repeat's two runs back to back, the order \
-         alternating from repeat to repeat): **{:.3}×**\n",
+        "Measured {}, {} grains, {} timed steps, {} repeats (the three codes back to back, \
+         the order reversed from repeat to repeat), one core each:\n\n\
+         | code | runs (particle-steps/s) | median | / LIGGGHTS (medians) | / LIGGGHTS (paired) |\n\
+         |---|---|---|---|---|\n\
+         | micromorph, general engine (`Simulation`) | {} | {g:.3e} | **{:.3}×** | {:.3}× |\n\
+         | micromorph, sphere bed (`SphereBed`) | {} | {s:.3e} | **{:.3}×** | {:.3}× |\n\
+         | LIGGGHTS | {} | {t:.3e} | | |\n",
         crate::docs::stamp(),
         opts.n,
         opts.steps,
         opts.repeats,
-        runs(&mine),
-        m,
-        runs(&theirs),
-        t,
-        m / t,
-        paired
+        list(general),
+        g / t,
+        paired(general),
+        list(spheres),
+        s / t,
+        paired(spheres),
+        list(theirs),
     );
     println!(
-        "peer scene=spheres n={} threads=1 micromorph={m:.4e} liggghts={t:.4e} ratio={:.3} paired_ratio={paired:.3}",
+        "peer scene=spheres n={} threads=1 micromorph={g:.4e} sphere_bed={s:.4e} liggghts={t:.4e} ratio={:.3} paired_ratio={:.3} sphere_bed_ratio={:.3} sphere_bed_paired_ratio={:.3}",
         opts.n,
-        m / t
+        g / t,
+        paired(general),
+        s / t,
+        paired(spheres)
     );
     crate::docs::write_section(
         &root.join("docs/performance.md"),
@@ -213,11 +232,19 @@ fn is_contact_force(function: &str) -> bool {
 /// and writes the table into docs/performance.md. Instructions are not time: what a cache miss
 /// or a dependency chain costs shows only in the timed comparison.
 fn count_instructions(root: &Path, work: &Path, bed: &Path, n: usize) -> anyhow::Result<()> {
-    let ours = crate::ab::instructions_per_particle_step(
-        root,
-        &root.join("target/release/throughput").display().to_string(),
-        &["--peer-bed".into(), bed.display().to_string()],
-    )?;
+    let ours_with = |engine: &str| {
+        crate::ab::instructions_per_particle_step(
+            root,
+            &root.join("target/release/throughput").display().to_string(),
+            &[
+                "--peer-bed".into(),
+                bed.display().to_string(),
+                "--engine".into(),
+                engine.into(),
+            ],
+        )
+    };
+    let (ours, spheres) = (ours_with("general")?, ours_with("spheres")?);
     // LIGGGHTS itself (an MPI singleton), not `mpirun`, is what cachegrind must see.
     let Some(program) = liggghts_on_path() else {
         bail!("liggghts is not on PATH (the first `cargo xtask bench --peer` installs it)");
@@ -260,21 +287,25 @@ fn count_instructions(root: &Path, work: &Path, bed: &Path, n: usize) -> anyhow:
     let their_contacts = crate::ab::per_particle_step(contact, n as f64);
     let share = their_contacts / theirs;
     println!(
-        "peer-instructions scene=spheres n={n} micromorph={ours:.0} liggghts={theirs:.0} ratio={:.3} liggghts_contact_share={share:.3}",
-        ours / theirs
+        "peer-instructions scene=spheres n={n} micromorph={ours:.0} sphere_bed={spheres:.0} liggghts={theirs:.0} ratio={:.3} sphere_bed_ratio={:.3} liggghts_contact_share={share:.3}",
+        ours / theirs,
+        spheres / theirs
     );
     let content = format!(
         "Counted {}, {n} grains, cachegrind, one thread each; instructions per particle-step, \
          from runs of {} and {} steps:\n\n\
          | code | instructions per particle-step | of which contact forces (pairs and walls) |\n|---|---|---|\n\
-         | micromorph | {ours:.0} | |\n| LIGGGHTS | {theirs:.0} | {their_contacts:.0} ({:.0} %) |\n\n\
-         - micromorph / LIGGGHTS: **{:.3}×** the instructions. Their time ratio differs by \
-         what an instruction costs in each code (cache misses, dependency chains).\n",
+         | micromorph, general engine | {ours:.0} | |\n| micromorph, sphere bed | {spheres:.0} | |\n\
+         | LIGGGHTS | {theirs:.0} | {their_contacts:.0} ({:.0} %) |\n\n\
+         - micromorph / LIGGGHTS: **{:.3}×** the instructions (the sphere bed **{:.3}×**). Their \
+         time ratio differs by what an instruction costs in each code (cache misses, \
+         dependency chains).\n",
         crate::docs::stamp(),
         crate::ab::COUNTED_STEPS[0],
         crate::ab::COUNTED_STEPS[1],
         100.0 * share,
-        ours / theirs
+        ours / theirs,
+        spheres / theirs
     );
     crate::docs::write_section(
         &root.join("docs/performance.md"),

@@ -27,7 +27,7 @@ use std::time::Instant;
 
 use glam::{DQuat, DVec3};
 use micromorph_contact::{Law, Material};
-use micromorph_dem::{EngineConfig, Grains, PhaseTimes, Simulation, open_box};
+use micromorph_dem::{EngineConfig, Grains, PhaseTimes, Simulation, SphereBed, Wall, open_box};
 use micromorph_geometry::{Ellipsoid, SolverOptions};
 use micromorph_integrator::{BodyFlags, RigidBody};
 
@@ -176,7 +176,7 @@ fn settled(ellipsoids: bool, n: usize) -> Simulation {
 /// walls, restitution 0.9, gravity, the square open box of side L = ⌈1000·(N·V̄/0.6)^⅓⌉/1000 m,
 /// Δt = 5e-6 s, skin 0.5 mm. Like the LAMMPS and Yade anchors it starts from rest with no
 /// contact history. The grains are sorted by cell once (ids stay stable).
-fn peer_bed(path: &str) -> Simulation {
+fn peer_bed(path: &str) -> (EngineConfig, Grains, Vec<Wall>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("--peer-bed {path}: {e}"));
     let mut grains = Grains::default();
     for (k, line) in text.lines().enumerate() {
@@ -202,12 +202,48 @@ fn peer_bed(path: &str) -> Simulation {
     let mut config = scene(false, 8).config;
     config.damping_ratio = micromorph_contact::restitution::damping_ratio_for(0.9);
     config.reorder_every = 10;
+    (config, grains, walls)
+}
+
+/// The peer bed in the general engine. The export lists grains by id, in insertion order: they
+/// are sorted by cell once, as LIGGGHTS sorts its atoms (`atom_modify sort`, on by default), so
+/// both codes start with spatial locality. (The sphere bed sorts them itself.)
+fn peer_simulation(path: &str) -> Simulation {
+    let (config, grains, walls) = peer_bed(path);
     let mut sim = Simulation::new(config, grains, walls, vec![], 1).unwrap();
-    // The export lists grains by id, in insertion order: sort them by cell once, as LIGGGHTS
-    // sorts its atoms (`atom_modify sort`, on by default), so both codes start with spatial
-    // locality.
     sim.reorder_by_cell();
     sim
+}
+
+/// The peer bed in the lean sphere engine ([`SphereBed`]): the peer's 200 untimed warm-up
+/// steps, then `steps` timed ones; prints its `bench` line.
+fn time_sphere_bed(path: &str, steps: usize, threads: usize) {
+    let (config, grains, walls) = peer_bed(path);
+    let mut bed = SphereBed::new(config, &grains, walls).unwrap();
+    for _ in 0..200 {
+        bed.step().unwrap();
+    }
+    let (n, times0) = (bed.len(), bed.phase_times());
+    let start = Instant::now();
+    for _ in 0..steps {
+        bed.step().unwrap();
+    }
+    let secs = start.elapsed().as_secs_f64();
+    let (t0, t1) = (times0, bed.phase_times());
+    let total = t1.total() - t0.total();
+    let share = |a: f64, b: f64| (b - a) / total;
+    let max_speed = bed.velocities().map(|v| v.length()).fold(0.0, f64::max);
+    println!(
+        "bench scene=peer-bed engine=spheres n={n} threads={threads} particle_steps_per_s={:.4e} contacts_per_particle={:.2} candidate_pairs_per_particle={:.2} max_speed={max_speed:.3e} rebuilds={} phase_broadphase={:.3} phase_narrow={:.3} phase_integrate={:.3} narrow_ns_per_pair={:.1}",
+        (n * steps) as f64 / secs,
+        2.0 * bed.contacts() as f64 / n as f64,
+        bed.candidate_pairs() as f64 / n as f64,
+        bed.rebuilds(),
+        share(t0.broadphase, t1.broadphase),
+        share(t0.narrow, t1.narrow),
+        share(t0.integrate, t1.integrate),
+        (t1.narrow - t0.narrow) * 1e9 / (bed.candidate_pairs() * steps).max(1) as f64,
+    );
 }
 
 /// The share of each phase of the step over the timed steps (`before` and `after` bracket them),
@@ -303,13 +339,13 @@ fn main() {
             .and_then(|i| args.get(i + 1))
             .cloned()
     };
-    let usage = "allowed: --scene spheres|ellipsoids, --n N, --threads T, --steps S, --repeats R, --tolerance RAD, --settled, --records, --peer-bed FILE";
+    let usage = "allowed: --scene spheres|ellipsoids, --n N, --threads T, --steps S, --repeats R, --tolerance RAD, --settled, --records, --peer-bed FILE [--engine general|spheres]";
     let mut k = 1;
     while k < args.len() {
         match args[k].as_str() {
             "--settled" | "--records" => k += 1,
             "--scene" | "--n" | "--threads" | "--steps" | "--repeats" | "--tolerance"
-            | "--peer-bed"
+            | "--peer-bed" | "--engine"
                 if k + 1 < args.len() =>
             {
                 k += 2;
@@ -363,8 +399,16 @@ fn main() {
             .num_threads(t)
             .build()
             .unwrap();
+        let engine = get("--engine").unwrap_or_else(|| "general".into());
+        if engine != "general" && engine != "spheres" {
+            eprintln!("throughput: --engine {engine}: {usage}");
+            std::process::exit(2);
+        }
         pool.install(|| {
-            let mut sim = peer_bed(&path);
+            if engine == "spheres" {
+                return time_sphere_bed(&path, steps, t);
+            }
+            let mut sim = peer_simulation(&path);
             let n = sim.grains().len();
             // The peer's 200 untimed warm-up steps.
             let run = timed(&mut sim, 200, steps, all_records);

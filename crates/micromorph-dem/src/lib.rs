@@ -18,6 +18,10 @@
 //!    diagnosis before anything moves;
 //! 6. leapfrog integration with background damping; energies and solver statistics.
 //!
+//! A bed of spheres only can be stepped by [`SphereBed`] instead: the same Hertz–Mindlin law
+//! on a compact layout, about twice as fast, without the energy account, contact records or
+//! kinematic bodies (its module docs list what it leaves out).
+//!
 //! ```
 //! use glam::{DQuat, DVec3};
 //! use micromorph_contact::{Law, Material};
@@ -56,6 +60,7 @@ mod pair_sleep;
 mod prefetch;
 pub mod rng;
 mod sim;
+mod sphere_bed;
 mod timing;
 pub mod vtk;
 mod wall_neighbours;
@@ -69,4 +74,5 @@ pub use config::{DemError, EngineConfig, KinematicBody, Wall};
 pub use energy::{ENERGY_CSV_HEADER, EnergyLedger, SolverStats, energy_csv_row};
 pub use guard::{StepCheck, check_time_step};
 pub use sim::{ContactRecord, Grains, MAX_KINEMATIC, Partner, Simulation};
+pub use sphere_bed::SphereBed;
 pub use timing::PhaseTimes;

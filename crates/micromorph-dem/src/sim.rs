@@ -921,31 +921,9 @@ impl Simulation {
             .iter()
             .map(|a| a.max_element())
             .fold(0.0, f64::max);
-        let cell = 2.0 * rmax + self.config.skin;
-        let lo = self
-            .grains
-            .body
-            .iter()
-            .fold(DVec3::splat(f64::INFINITY), |m, b| m.min(b.position));
-        let hi = self
-            .grains
-            .body
-            .iter()
-            .fold(DVec3::splat(f64::NEG_INFINITY), |m, b| m.max(b.position));
-        let dims = ((hi - lo) / cell).floor() + DVec3::ONE;
-        let key = |x: DVec3| {
-            let c = ((x - lo) / cell).floor();
-            ((c.z * dims.y + c.y) * dims.x + c.x) as u64
-        };
-        let mut order: Vec<(u64, u32)> = self
-            .grains
-            .body
-            .iter()
-            .enumerate()
-            .map(|(k, b)| (key(b.position), k as u32))
-            .collect();
-        order.sort_unstable();
-        let perm: Vec<usize> = order.iter().map(|&(_, k)| k as usize).collect();
+        let positions: Vec<DVec3> = self.grains.body.iter().map(|b| b.position).collect();
+        let perm = crate::sphere_bed::cell_order(&positions, 2.0 * rmax + self.config.skin);
+
         let mut inv = vec![0u32; n];
         for (new, &old) in perm.iter().enumerate() {
             inv[old] = new as u32;
