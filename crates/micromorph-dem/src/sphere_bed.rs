@@ -483,8 +483,9 @@ impl SphereBed {
     ///
     /// # Errors
     /// [`DemError::Unstable`] when an overlap passes `config.max_overlap_ratio` of the smaller
-    /// radius (before the grains move: the bed is left at the step that fired) or a grain's
-    /// motion becomes non-finite (that grain is not moved).
+    /// radius (before the grains move: the bed is left at the step that fired, which
+    /// [`SphereBed::write_to`] and [`Simulation::write_checkpoint`](crate::Simulation::write_checkpoint)
+    /// can save) or a grain's motion becomes non-finite (that grain is not moved).
     pub fn step(&mut self) -> Result<(), DemError> {
         let mut clock = Lap::start();
         if !self.walls_ready {
