@@ -1,7 +1,9 @@
 //! Whole-engine throughput: particle-steps per second per core on dense beds.
 //!
-//! `cargo run --release -p benches --bin throughput -- [--scene spheres|ellipsoids] [--n N]
-//! [--threads T] [--steps S] [--repeats R] [--settled] [--records]` (or `cargo xtask bench`).
+//! `cargo run --release -p benches --bin throughput -- [--scene spheres|sphere-bed|ellipsoids]
+//! [--n N] [--threads T] [--steps S] [--repeats R] [--settled] [--records]` (or `cargo xtask
+//! bench`). `sphere-bed` is the spheres' bed stepped by the lean sphere engine
+//! ([`SphereBed`]) instead of the general one.
 //! `--repeats R` times every scene R times, in R rounds over all scenes (so that a burst of
 //! outside load on a shared machine hits one round, not one scene; every second round in
 //! reverse order), and reports the median round with the spread of all of them.
@@ -17,8 +19,8 @@
 //! `bench scene=<name> n=<N> threads=<T> particle_steps_per_s=<x> …`, followed by the contacts
 //! and candidate pairs per grain, the share of each phase of the step (`phase_<name>=`, from
 //! [`Simulation::phase_times`]) and the narrow phase's wall time per candidate pair (ns, the
-//! law included). `--peer-bed FILE` times the peer benchmark's settled sphere bed instead (see
-//! `cargo xtask bench --peer`). A markdown table of all scenes (docs/performance.md) follows,
+//! law included). `--peer-bed FILE [--engine general|spheres]` times the peer benchmark's settled
+//! sphere bed instead, in the general engine or the sphere bed (see `cargo xtask bench --peer`). A markdown table of all scenes (docs/performance.md) follows,
 //! then the two ratios the engine issue asks for, from the medians: the cost per particle-step
 //! of the largest bed over the smallest (`scaling scene=… threads=… cost_ratio=…`), and the
 //! rate on 2 threads over 1 (`speedup scene=… n=… ratio=…`).
@@ -220,30 +222,49 @@ fn peer_simulation(path: &str) -> Simulation {
 fn time_sphere_bed(path: &str, steps: usize, threads: usize) {
     let (config, grains, walls) = peer_bed(path);
     let mut bed = SphereBed::new(config, &grains, walls).unwrap();
-    for _ in 0..200 {
+    let run = timed_sphere_bed(&mut bed, 200, steps);
+    let n = bed.len();
+    let max_speed = bed.velocities().map(|v| v.length()).fold(0.0, f64::max);
+    println!(
+        "bench scene=peer-bed engine=spheres n={n} threads={threads} particle_steps_per_s={:.4e} contacts_per_particle={:.2} candidate_pairs_per_particle={:.2} max_speed={max_speed:.3e} rebuilds={}{}",
+        run.rate,
+        2.0 * run.grain_contacts as f64 / n as f64,
+        run.candidates,
+        bed.rebuilds(),
+        run.phases
+    );
+}
+
+/// [`timed`] for a [`SphereBed`]: `warmup` untimed steps, then `steps` timed ones. (Its
+/// candidate pairs are all solved, and its phases are the pair list, the pairs and the motion
+/// with the walls: `broadphase`, `narrow` and `integrate`.)
+fn timed_sphere_bed(bed: &mut SphereBed, warmup: usize, steps: usize) -> Timed {
+    for _ in 0..warmup {
         bed.step().unwrap();
     }
     let (n, times0) = (bed.len(), bed.phase_times());
+    let mut solves = 0;
     let start = Instant::now();
     for _ in 0..steps {
         bed.step().unwrap();
+        solves += bed.candidate_pairs();
     }
     let secs = start.elapsed().as_secs_f64();
-    let (t0, t1) = (times0, bed.phase_times());
-    let total = t1.total() - t0.total();
-    let share = |a: f64, b: f64| (b - a) / total;
-    let max_speed = bed.velocities().map(|v| v.length()).fold(0.0, f64::max);
-    println!(
-        "bench scene=peer-bed engine=spheres n={n} threads={threads} particle_steps_per_s={:.4e} contacts_per_particle={:.2} candidate_pairs_per_particle={:.2} max_speed={max_speed:.3e} rebuilds={} phase_broadphase={:.3} phase_narrow={:.3} phase_integrate={:.3} narrow_ns_per_pair={:.1}",
-        (n * steps) as f64 / secs,
-        2.0 * bed.contacts() as f64 / n as f64,
-        bed.candidate_pairs() as f64 / n as f64,
-        bed.rebuilds(),
-        share(t0.broadphase, t1.broadphase),
-        share(t0.narrow, t1.narrow),
-        share(t0.integrate, t1.integrate),
-        (t1.narrow - t0.narrow) * 1e9 / (bed.candidate_pairs() * steps).max(1) as f64,
+    let contacts = bed.contacts();
+    let (phases, shares, narrow_ns) = phase_fields(
+        times0,
+        bed.phase_times(),
+        solves as f64,
+        (contacts * steps).max(1) as f64,
     );
+    Timed {
+        rate: (n * steps) as f64 / secs,
+        candidates: solves as f64 / (steps * n) as f64,
+        phases,
+        shares,
+        narrow_ns,
+        grain_contacts: contacts,
+    }
 }
 
 /// The share of each phase of the step over the timed steps (`before` and `after` bracket them),
@@ -339,7 +360,7 @@ fn main() {
             .and_then(|i| args.get(i + 1))
             .cloned()
     };
-    let usage = "allowed: --scene spheres|ellipsoids, --n N, --threads T, --steps S, --repeats R, --tolerance RAD, --settled, --records, --peer-bed FILE [--engine general|spheres]";
+    let usage = "allowed: --scene spheres|sphere-bed|ellipsoids, --n N, --threads T, --steps S, --repeats R, --tolerance RAD, --settled, --records, --peer-bed FILE [--engine general|spheres]";
     let mut k = 1;
     while k < args.len() {
         match args[k].as_str() {
@@ -356,10 +377,12 @@ fn main() {
             }
         }
     }
+    // `sphere-bed`: the spheres' bed stepped by the lean sphere engine (`SphereBed`).
     let scenes: Vec<&str> = match get("--scene").as_deref() {
         Some("spheres") => vec!["spheres"],
+        Some("sphere-bed") => vec!["sphere-bed"],
         Some("ellipsoids") => vec!["ellipsoids"],
-        None => vec!["spheres", "ellipsoids"],
+        None => vec!["spheres", "sphere-bed", "ellipsoids"],
         Some(other) => {
             eprintln!("throughput: --scene {other}: {usage}");
             std::process::exit(2);
@@ -468,6 +491,20 @@ fn main() {
                 sim.config.solver.angle_tolerance = t;
             }
             let (run, contacts) = pool.install(|| {
+                if name == "sphere-bed" {
+                    let mut bed =
+                        SphereBed::new(sim.config.clone(), sim.grains(), sim.walls.clone())
+                            .unwrap();
+                    let run = timed_sphere_bed(&mut bed, 20, steps);
+                    eprintln!(
+                        "  {name} n={n} threads={t} round {round}/{repeats}: {:.4e} particle-steps/s, {} pair-list builds in total",
+                        run.rate,
+                        bed.rebuilds()
+                    );
+                    // (Grain and wall contacts, as the general engine's records count them.)
+                    let contacts = (bed.contacts() + bed.wall_contacts()) as f64 / n as f64;
+                    return (run, contacts);
+                }
                 let run = timed(&mut sim, 20, steps, all_records);
                 eprintln!(
                     "  {name} n={n} threads={t} round {round}/{repeats}: {:.4e} particle-steps/s, {} Verlet builds in total",
