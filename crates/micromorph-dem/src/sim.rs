@@ -923,7 +923,6 @@ impl Simulation {
             .fold(0.0, f64::max);
         let positions: Vec<DVec3> = self.grains.body.iter().map(|b| b.position).collect();
         let perm = crate::sphere_bed::cell_order(&positions, 2.0 * rmax + self.config.skin);
-
         let mut inv = vec![0u32; n];
         for (new, &old) in perm.iter().enumerate() {
             inv[old] = new as u32;
