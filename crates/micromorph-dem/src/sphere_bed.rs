@@ -14,7 +14,8 @@
 //! * orientations are not tracked: a sphere's spin is, but its turned-through angle is not.
 //!
 //! Its tangential spring is carried into each step's tangent plane by projection with its
-//! length kept (as LIGGGHTS does), not by the general engine's rotation with twist; a new
+//! length kept (so a pair that turns rigidly keeps its spring; LIGGGHTS projects without
+//! rescaling), not by the general engine's rotation with twist; a new
 //! contact is credited a whole step of sliding; the damping and the spring both read the
 //! half-step velocities. So the two engines agree to the discretization, not to the bit
 //! (tested: a resting sphere, a rebound, a sliding sphere, and a bed against the general
