@@ -302,7 +302,7 @@ impl SphereBed {
         );
         let wall_params = PairParameters::new(
             &mats[grain_material],
-            &mats[wall_material.min(nm - 1)],
+            &mats[wall_material],
             config.wall_friction,
             config.damping_ratio,
         );
@@ -355,7 +355,7 @@ impl SphereBed {
                 "sphere bed: the grains start overlapping too deep: {diagnosis}"
             )));
         }
-        // (Those forces are the first step's: the springs start at zero, and they are zero.)
+        // That pass was only the check: the first step starts from unloaded springs.
         for s in &mut bed.slots {
             s.spring = DVec3::ZERO;
         }
