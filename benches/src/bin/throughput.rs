@@ -20,7 +20,9 @@
 //! and candidate pairs per grain, the share of each phase of the step (`phase_<name>=`, from
 //! [`Simulation::phase_times`]) and the narrow phase's wall time per candidate pair (ns, the
 //! law included). `--peer-bed FILE [--engine general|spheres]` times the peer benchmark's settled
-//! sphere bed instead, in the general engine or the sphere bed (see `cargo xtask bench --peer`). A markdown table of all scenes (docs/performance.md) follows,
+//! sphere bed instead, in the general engine or the sphere bed (see `cargo xtask bench --peer`).
+//! The sphere bed keeps no contact records: `--records` is refused with it. A markdown table of
+//! all scenes (docs/performance.md) follows,
 //! then the two ratios the engine issue asks for, from the medians: the cost per particle-step
 //! of the largest bed over the smallest (`scaling scene=… threads=… cost_ratio=…`), and the
 //! rate on 2 threads over 1 (`speedup scene=… n=… ratio=…`).
@@ -177,7 +179,7 @@ fn settled(ellipsoids: bool, n: usize) -> Simulation {
 /// quartz spheres (E = 29 GPa, ν = 0.25, ρ = 2650 kg/m³), Hertz–Mindlin, μ = 0.5 for grains and
 /// walls, restitution 0.9, gravity, the square open box of side L = ⌈1000·(N·V̄/0.6)^⅓⌉/1000 m,
 /// Δt = 5e-6 s, skin 0.5 mm. Like the LAMMPS and Yade anchors it starts from rest with no
-/// contact history. The grains are sorted by cell once (ids stay stable).
+/// contact history. Returns the setup; [`peer_simulation`] and [`time_sphere_bed`] build on it.
 fn peer_bed(path: &str) -> (EngineConfig, Grains, Vec<Wall>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("--peer-bed {path}: {e}"));
     let mut grains = Grains::default();
@@ -427,6 +429,12 @@ fn main() {
             eprintln!("throughput: --engine {engine}: {usage}");
             std::process::exit(2);
         }
+        if engine == "spheres" && all_records {
+            eprintln!(
+                "throughput: --records with --engine spheres: the sphere bed keeps no contact records (use --engine general)"
+            );
+            std::process::exit(2);
+        }
         pool.install(|| {
             if engine == "spheres" {
                 return time_sphere_bed(&path, steps, t);
@@ -452,6 +460,20 @@ fn main() {
         });
         return;
     }
+    // The sphere bed keeps no contact records: asked for alone with --records it is refused,
+    // among all scenes it is left out, and either way the run says so.
+    let scenes: Vec<&str> = if all_records && scenes.contains(&"sphere-bed") {
+        if scenes.len() == 1 {
+            eprintln!(
+                "throughput: --records with --scene sphere-bed: the sphere bed keeps no contact records"
+            );
+            std::process::exit(2);
+        }
+        eprintln!("throughput: --records: the sphere-bed scene is left out (it keeps no records)");
+        scenes.into_iter().filter(|s| *s != "sphere-bed").collect()
+    } else {
+        scenes
+    };
     // The table of docs/performance.md, printed at the end.
     let mut table = vec![
         "| scene | N | threads | particle-steps/s | per core | contacts / grain | candidates / grain | narrow ns / pair | narrow ns / contact | shapes | broadphase | narrow | grains | reduce | integrate |".to_string(),

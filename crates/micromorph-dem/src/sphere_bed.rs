@@ -522,12 +522,12 @@ impl SphereBed {
     fn motion_and_walls(&mut self, move_grains: bool) -> Result<(), DemError> {
         let (dt, gravity) = (self.config.dt, self.config.gravity);
         let (walls, params) = (&self.walls, &self.wall_params);
-        let (nw, slots) = (walls.len(), wall_slots(walls.len()));
+        let (nw, per_grain) = (walls.len(), wall_slots(walls.len()));
         let outcomes: Vec<GrainOutcome> = self
             .spheres
             .par_chunks_mut(GRAIN_CHUNK)
             .zip(self.loads.par_chunks_mut(GRAIN_CHUNK))
-            .zip(self.wall_spring.par_chunks_mut(GRAIN_CHUNK * slots))
+            .zip(self.wall_spring.par_chunks_mut(GRAIN_CHUNK * per_grain))
             .enumerate()
             .map(|(c, ((spheres, loads), springs))| {
                 let mut out = GrainOutcome {
@@ -550,7 +550,7 @@ impl SphereBed {
                     }
                     let mut walls_load = Load::default();
                     for (q, wall) in walls.iter().enumerate() {
-                        let spring = &mut springs[k * slots + q];
+                        let spring = &mut springs[k * per_grain + q];
                         let normal = wall.plane.normal();
                         let height = (s.position - wall.plane.point()).dot(normal);
                         if height >= r {
